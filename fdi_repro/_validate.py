@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import numbers
+from collections.abc import Collection, Iterable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "as_finite_array",
@@ -15,8 +17,8 @@ __all__ = [
 ]
 
 
-def as_finite_array(x, name: str, ndim: int | tuple[int, ...] | None = None,
-                    min_len: int | None = None, axis: int = -1) -> np.ndarray:
+def as_finite_array(x: ArrayLike, name: str, ndim: int | tuple[int, ...] | None = None,
+                    min_len: int | None = None, axis: int = -1) -> NDArray[np.float64]:
     """Return ``x`` as a float array, refusing NaN/inf, a wrong ``ndim`` or too few samples.
 
     Parameters
@@ -48,8 +50,11 @@ def as_finite_array(x, name: str, ndim: int | tuple[int, ...] | None = None,
     return arr
 
 
-def check_positive(value, name: str, *, allow_zero: bool = False) -> float:
-    """Return ``value`` as a float, refusing non-finite, negative (and zero unless allowed)."""
+def check_positive(value: object, name: str, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float, refusing non-finite, negative (and zero unless allowed).
+
+    ``value`` may be anything: what is not a real number (a bool included) is refused.
+    """
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a real number, got {value!r}")
     v = float(value)
@@ -59,8 +64,9 @@ def check_positive(value, name: str, *, allow_zero: bool = False) -> float:
     return v
 
 
-def check_int(value, name: str, *, minimum: int | None = None) -> int:
-    """Return ``value`` as an int, refusing non-integers and values below ``minimum``."""
+def check_int(value: object, name: str, *, minimum: int | None = None) -> int:
+    """Return ``value`` as an int, refusing non-integers (a bool included) and values below
+    ``minimum``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise ValueError(f"{name} must be an integer, got {value!r}")
     v = int(value)
@@ -69,7 +75,8 @@ def check_int(value, name: str, *, minimum: int | None = None) -> int:
     return v
 
 
-def check_probability(value, name: str, *, open_low: bool = True, open_high: bool = True) -> float:
+def check_probability(value: object, name: str, *, open_low: bool = True,
+                      open_high: bool = True) -> float:
     """Return ``value`` as a float in (0, 1) (ends closed when asked)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a real number, got {value!r}")
@@ -83,7 +90,8 @@ def check_probability(value, name: str, *, open_low: bool = True, open_high: boo
     return v
 
 
-def check_choices(values, name: str, allowed, what: str) -> tuple[str, ...]:
+def check_choices(values: str | Iterable[str], name: str, allowed: Collection[str],
+                  what: str) -> tuple[str, ...]:
     """Return ``values`` (one string or a sequence) as a tuple of unique members of ``allowed``.
 
     ``what`` names one item in the messages ("parameter", "variant").

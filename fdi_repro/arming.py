@@ -16,7 +16,9 @@ run.
 from __future__ import annotations
 
 import time
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_finite_array, check_int, check_positive
 from .diagnosis import DiagnosisConfig, NominalModel, isolation_signals, online_arx
@@ -27,8 +29,8 @@ from .simulation import SimRecord
 __all__ = ["settled_arm", "run_paper_settled"]
 
 
-def settled_arm(cd, limit: float, window: int, earliest: int, latest: int,
-                fraction: float = 0.5) -> np.ndarray:
+def settled_arm(cd: ArrayLike, limit: float, window: int, earliest: int, latest: int,
+                fraction: float = 0.5) -> NDArray[np.int64]:
     """First sample of each run at which the estimator counts as settled.
 
     Parameters

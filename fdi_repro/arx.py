@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import control
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_finite_array, check_int, check_positive
 
@@ -65,7 +66,8 @@ class ARXOrder:
         return tuple(f"a{i + 1}" for i in range(self.na)) + tuple(f"b{j}" for j in range(self.nb))
 
 
-def _check_io(y, u, order: ARXOrder, min_extra: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def _check_io(y: ArrayLike, u: ArrayLike, order: ARXOrder,
+              min_extra: int = 1) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     if not isinstance(order, ARXOrder):
         raise ValueError(f"order must be an ARXOrder, got {type(order).__name__}")
     y = as_finite_array(y, "y")
@@ -79,7 +81,7 @@ def _check_io(y, u, order: ARXOrder, min_extra: int = 1) -> tuple[np.ndarray, np
     return y, u
 
 
-def regressor_matrix(y, u, order: ARXOrder) -> np.ndarray:
+def regressor_matrix(y: ArrayLike, u: ArrayLike, order: ARXOrder) -> NDArray[np.float64]:
     """Regressors ``phi(k)`` of eq. (1) for every sample.
 
     Parameters
@@ -106,7 +108,8 @@ def regressor_matrix(y, u, order: ARXOrder) -> np.ndarray:
     return Phi
 
 
-def fit_arx(y, u, order: ARXOrder, start: int | None = None) -> np.ndarray:
+def fit_arx(y: ArrayLike, u: ArrayLike, order: ARXOrder,
+            start: int | None = None) -> NDArray[np.float64]:
     """Batch least-squares estimate of ``theta`` (eq. 1), one per leading batch index.
 
     Parameters
@@ -135,7 +138,8 @@ def fit_arx(y, u, order: ARXOrder, start: int | None = None) -> np.ndarray:
     return theta.reshape(y.shape[:-1] + (m,))
 
 
-def predict_arx(theta, y, u, order: ARXOrder) -> np.ndarray:
+def predict_arx(theta: ArrayLike, y: ArrayLike, u: ArrayLike,
+                order: ARXOrder) -> NDArray[np.float64]:
     """One-step-ahead prediction ``y_hat(k) = phi(k)^T theta``, shape ``(..., K)``.
 
     ``theta`` may be ``(..., m)`` (one model per record) or ``(..., K, m)`` (time-varying,
@@ -151,7 +155,8 @@ def predict_arx(theta, y, u, order: ARXOrder) -> np.ndarray:
     return np.einsum("...km,...m->...k", Phi, theta)
 
 
-def simulate_arx(theta, u, order: ARXOrder, y0=None) -> np.ndarray:
+def simulate_arx(theta: ArrayLike, u: ArrayLike, order: ARXOrder,
+                 y0: ArrayLike | None = None) -> NDArray[np.float64]:
     """Free-run (noise-free) simulation of an ARX model driven by ``u``.
 
     Parameters
@@ -193,7 +198,7 @@ def simulate_arx(theta, u, order: ARXOrder, y0=None) -> np.ndarray:
     return y
 
 
-def arx_tf(theta, order: ARXOrder, Ts: float) -> control.TransferFunction:
+def arx_tf(theta: ArrayLike, order: ARXOrder, Ts: float) -> control.TransferFunction:
     """Discrete transfer function ``q^-nk B(q^-1) / A(q^-1)`` of an ARX model (python-control)."""
     theta = as_finite_array(theta, "theta", ndim=1)
     if theta.shape[0] != order.n_params:
@@ -208,7 +213,7 @@ def arx_tf(theta, order: ARXOrder, Ts: float) -> control.TransferFunction:
     return control.tf(num, den, Ts)
 
 
-def fit_quality(y, y_hat) -> float:
+def fit_quality(y: ArrayLike, y_hat: ArrayLike) -> float:
     """Normalised fit ``100 (1 - ||y - y_hat|| / ||y - mean(y)||)`` [%] (Ljung's FIT)."""
     y = as_finite_array(y, "y")
     y_hat = as_finite_array(y_hat, "y_hat")

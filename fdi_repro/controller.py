@@ -18,14 +18,19 @@ comparison only) are also offered.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import check_positive
 
-__all__ = ["PIController", "ANTIWINDUP_SCHEMES", "pi_step", "RelayLaw"]
+__all__ = ["PIController", "AntiWindup", "ANTIWINDUP_SCHEMES", "pi_step", "RelayLaw"]
 
-ANTIWINDUP_SCHEMES = ("back-calculation", "clamping", "none")
+#: Anti-windup schemes of :class:`PIController` (see the module docstring).
+AntiWindup = Literal["back-calculation", "clamping", "none"]
+#: The values of :data:`AntiWindup`, in the order of the kernels' ``LAW_*`` codes.
+ANTIWINDUP_SCHEMES: tuple[AntiWindup, ...] = get_args(AntiWindup)
 
 
 @dataclass(frozen=True)
@@ -51,7 +56,7 @@ class PIController:
     Ti: float = 6.42
     u_min: float = 0.0
     u_max: float = 1.0
-    antiwindup: str = "back-calculation"
+    antiwindup: AntiWindup = "back-calculation"
     Tt: float | None = None
 
     def __post_init__(self) -> None:
@@ -70,8 +75,9 @@ class PIController:
         return self.Ti if self.Tt is None else self.Tt
 
 
-def pi_step(e, integ, Kp, ki, kt, u_min: float, u_max: float,
-            scheme: str) -> tuple[np.ndarray, np.ndarray]:
+def pi_step(e: ArrayLike, integ: NDArray[np.float64], Kp: ArrayLike, ki: ArrayLike,
+            kt: ArrayLike, u_min: float, u_max: float,
+            scheme: AntiWindup) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """One sample of the PI law for a batch of runs (the simulator's compiled step).
 
     Parameters
@@ -84,7 +90,7 @@ def pi_step(e, integ, Kp, ki, kt, u_min: float, u_max: float,
         Proportional gain, ``Kp Ts / Ti`` and ``Ts / Tt`` per run.
     u_min, u_max : float
         Saturation limits.
-    scheme : str
+    scheme : {"back-calculation", "clamping", "none"}
         One of :data:`ANTIWINDUP_SCHEMES`.
 
     Returns

@@ -32,10 +32,12 @@ the isolation is the mean of the same samples ("estimated in the nominal region"
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import kernels
 from ._validate import check_int, check_positive, check_probability
@@ -46,18 +48,27 @@ from .pca import (PCAModel, fit_pca, t2_limit, t2_limit_chi2, t2_limit_mean, t2_
 from .rls import ForgettingSchedule, _schedule_args
 from .simulation import SimRecord
 
-__all__ = ["THRESHOLDS", "ISOLATION_SPACES", "DEVIATIONS", "ISOLATE_WHEN", "DiagnosisConfig",
-           "NominalModel", "DiagnosisResult", "train_nominal", "threshold", "diagnose",
-           "online_arx", "OnlineResult", "isolation_signals", "open_loop_estimates"]
+__all__ = ["THRESHOLDS", "ISOLATION_SPACES", "DEVIATIONS", "ISOLATE_WHEN", "ThresholdMode",
+           "IsolationSpace", "Deviation", "IsolateWhen", "DiagnosisConfig", "NominalModel",
+           "DiagnosisResult", "train_nominal", "threshold", "diagnose", "online_arx",
+           "OnlineResult", "isolation_signals", "open_loop_estimates"]
 
 #: Threshold modes of :func:`threshold` (a float or a callable is also accepted).
-THRESHOLDS = ("paper", "paper-F-only", "eq7", "mean", "window", "chi2")
+ThresholdMode = Literal["paper", "paper-F-only", "eq7", "mean", "window", "chi2"]
 #: Spaces in which ``Delta theta`` and the influence vectors are compared.
-ISOLATION_SPACES = ("theta", "scaled", "scores")
+IsolationSpace = Literal["theta", "scaled", "scores"]
 #: How ``Delta theta`` is formed.
-DEVIATIONS = ("sample", "window", "since-onset")
+Deviation = Literal["sample", "window", "since-onset"]
 #: When the isolation signal is active.
-ISOLATE_WHEN = ("alarm", "latched")
+IsolateWhen = Literal["alarm", "latched"]
+#: The values of :data:`ThresholdMode`.
+THRESHOLDS: tuple[ThresholdMode, ...] = get_args(ThresholdMode)
+#: The values of :data:`IsolationSpace`.
+ISOLATION_SPACES: tuple[IsolationSpace, ...] = get_args(IsolationSpace)
+#: The values of :data:`Deviation`.
+DEVIATIONS: tuple[Deviation, ...] = get_args(Deviation)
+#: The values of :data:`IsolateWhen`.
+ISOLATE_WHEN: tuple[IsolateWhen, ...] = get_args(IsolateWhen)
 
 
 @dataclass(frozen=True)
@@ -129,22 +140,22 @@ class DiagnosisConfig:
     order: ARXOrder = field(default_factory=ARXOrder)
     forgetting: ForgettingSchedule | float = field(default_factory=ForgettingSchedule)
     window: int = 15
-    threshold: str | float | Callable[[int, int, int], float] = "paper"
+    threshold: ThresholdMode | float | Callable[[int, int, int], float] = "paper"
     alpha: float = 0.001
     gain: float = 1.2
     n_components: int | None = None
     variance: float = 0.80
-    training: str = "separate"
+    training: Literal["separate", "same-run"] = "separate"
     training_window: tuple[float, float] = (40.0, 840.0)
     training_seed: int = 20051
     rearm: int = 1
-    isolation: str = "angle"
+    isolation: Literal["angle", "projection"] = "angle"
     p0: float = 1e3
     arm: float | None = None
     release: float | None = None
-    isolation_space: str = "theta"
-    deviation: str = "sample"
-    isolate: str = "alarm"
+    isolation_space: IsolationSpace = "theta"
+    deviation: Deviation = "sample"
+    isolate: IsolateWhen = "alarm"
 
     def __post_init__(self) -> None:
         if not isinstance(self.order, ARXOrder):
@@ -226,7 +237,7 @@ class NominalModel:
 
 
 def threshold(cfg: DiagnosisConfig, a: int, n_train: int, pca: PCAModel | None = None,
-              samples: np.ndarray | None = None) -> float:
+              samples: NDArray[np.float64] | None = None) -> float:
     """Detection limit on ``cd`` for ``a`` components and ``n_train`` training samples.
 
     The ``"window"`` mode also needs the nominal model ``pca`` and its contiguous training
@@ -267,7 +278,7 @@ def _window_steps(cfg: DiagnosisConfig, Ts: float, K: int) -> tuple[int, int]:
 
 
 def open_loop_estimates(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfig(),
-                        keep_from: int = 0) -> np.ndarray:
+                        keep_from: int = 0) -> NDArray[np.float64]:
     """VFF-RLS estimates of ``cfg``'s ARX model with no detector (the schedule's start-up and
     nominal law only), from sample ``keep_from`` on: shape (N, K - keep_from, m).
 
@@ -406,7 +417,8 @@ class OnlineResult:
     keep_from: int
 
 
-def _group_flags(values, G: int, name: str, default: bool) -> np.ndarray:
+def _group_flags(values: Sequence[bool] | NDArray[np.bool_] | None, G: int, name: str,
+                 default: bool) -> NDArray[np.bool_]:
     if values is None:
         return np.full(G, default)
     arr = np.asarray(values)
@@ -415,9 +427,11 @@ def _group_flags(values, G: int, name: str, default: bool) -> np.ndarray:
     return arr.copy()
 
 
-def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits, q_limits=None,
-               arm: int | None = None, keep_from: int = 0, q_groups=None,
-               feedback=None, scores: bool = False, trace=None) -> OnlineResult:
+def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: ArrayLike,
+               q_limits: ArrayLike | None = None, arm: int | ArrayLike | None = None,
+               keep_from: int = 0, q_groups: Sequence[bool] | NDArray[np.bool_] | None = None,
+               feedback: Sequence[bool] | NDArray[np.bool_] | None = None, scores: bool = False,
+               trace: Sequence[bool] | NDArray[np.bool_] | None = None) -> OnlineResult:
     """The on-line loop of :func:`diagnose` (compiled), with stacked detection rows.
 
     Row ``g * N + i`` (group ``g`` of ``G = len(limits)``) processes run ``i`` of ``record`` with
@@ -631,6 +645,7 @@ def diagnose(record: SimRecord, nominal: NominalModel, imx: InfluenceMatrix,
     if imx.m != m or nominal.pca.n_features != m:
         raise ValueError(f"imx and nominal must have m = {m} parameters")
     loop = online_arx(record, nominal.pca, cfg, [nominal.limit], scores=True)
+    assert loop.scores is not None      # asked for (scores=True)
     imx = InfluenceMatrix(imx.Omega, imx.names, nominal.theta_nom)
     an, fm, fi = isolation_signals(loop.theta, loop.fd, loop.onset, imx, nominal.pca, cfg)
     return DiagnosisResult(record=record, theta=loop.theta, tau=loop.tau, scores=loop.scores,

@@ -22,8 +22,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from matplotlib.figure import Figure
+
 from ._validate import check_choices, check_int, check_positive
-from .diagnosis import THRESHOLDS, DiagnosisConfig, DiagnosisResult
+from .diagnosis import THRESHOLDS, DiagnosisConfig, DiagnosisResult, ThresholdMode
 from .experiments import DEFAULT_SEED, FAULT_TIME, RunSummary, Setup, run_configs, setup, summarize
 from .figures import fig_signals
 from .simulation import FAULT_PARAMETERS, LoopConfig
@@ -168,12 +170,12 @@ class SetupCache:
     """
 
     def __init__(self) -> None:
-        self._setups: dict[tuple[int, str, tuple[str, ...]], Setup] = {}
+        self._setups: dict[tuple[int, ThresholdMode, tuple[str, ...]], Setup] = {}
 
     def __len__(self) -> int:
         return len(self._setups)
 
-    def get(self, delay: int, threshold: str, influence: tuple[str, ...]) -> Setup:
+    def get(self, delay: int, threshold: ThresholdMode, influence: Sequence[str]) -> Setup:
         """The setup of loop delay ``delay``, threshold mode ``threshold`` and these vectors."""
         key = (delay, threshold, tuple(influence))
         if key not in self._setups:
@@ -183,7 +185,8 @@ class SetupCache:
 
 
 def explore(parameter: str | None = "R", factor: float = 1.5, fault_time: float = FAULT_TIME,
-            seed: int = DEFAULT_SEED, delay: int = LoopConfig().delay, threshold: str = "paper",
+            seed: int = DEFAULT_SEED, delay: int = LoopConfig().delay,
+            threshold: ThresholdMode = "paper",
             influence: Sequence[str] | str = DEFAULT_INFLUENCE, *,
             cache: SetupCache | None = None) -> Exploration:
     """Simulate and diagnose one run with one abrupt fault, and give the verdict on it.
@@ -272,12 +275,12 @@ class ExplorerPanel:
     """
 
     widget: Any
-    controls: dict
+    controls: dict[str, Any]
     verdict: Any
     figure: Any
     cache: SetupCache
 
-    def _repr_mimebundle_(self, **kwargs) -> dict:
+    def _repr_mimebundle_(self, **kwargs: Any) -> dict[str, Any]:
         # The widget view for a live notebook; a short, stable text for anything else (a static
         # page, a PDF, nbval's comparison of outputs).
         bundle = dict(self.widget._repr_mimebundle_(**kwargs))
@@ -285,7 +288,7 @@ class ExplorerPanel:
         return bundle
 
 
-def _png(fig, dpi: int) -> bytes:
+def _png(fig: Figure, dpi: int) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
     return buf.getvalue()
@@ -334,7 +337,7 @@ def build_panel(cache: SetupCache | None = None, *, dpi: int = 72) -> ExplorerPa
     verdict_box = w.HTML()
     figure = w.Image(format="png")
 
-    def redraw(_change=None) -> None:
+    def redraw(_change: object = None) -> None:
         values = {name: c.value for name, c in controls.items()}
         if values["parameter"] == NO_FAULT:
             values["parameter"] = None

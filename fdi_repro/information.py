@@ -22,6 +22,7 @@ two exactly.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._validate import as_finite_array, check_int, check_positive
 from .arx import ARXOrder
@@ -30,8 +31,8 @@ from .outputerror import PLANT_ORDER, oe_simulate
 __all__ = ["separability_rate"]
 
 
-def separability_rate(u, theta_fault, theta_nom, sigma: float, start: int = 0,
-                      order: ARXOrder = PLANT_ORDER) -> tuple[float, float]:
+def separability_rate(u: ArrayLike, theta_fault: ArrayLike, theta_nom: ArrayLike, sigma: float,
+                      start: int = 0, order: ARXOrder = PLANT_ORDER) -> tuple[float, float]:
     """KL rate [nats/sample] between a plant change and the closest controller-gain change.
 
     Parameters
