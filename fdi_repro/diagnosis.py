@@ -70,6 +70,10 @@ DEVIATIONS: tuple[Deviation, ...] = get_args(Deviation)
 #: The values of :data:`IsolateWhen`.
 ISOLATE_WHEN: tuple[IsolateWhen, ...] = get_args(IsolateWhen)
 
+# What rls._schedule_args returns, (const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps,
+# recover_steps), spelled out so that a type checker can match the kernels' positional arguments.
+_ScheduleArgs = tuple[float, float, float, float, float, float, int, int]
+
 
 @dataclass(frozen=True)
 class DiagnosisConfig:
@@ -294,13 +298,13 @@ def open_loop_estimates(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfi
     keep_from = check_int(keep_from, "keep_from", minimum=0)
     if keep_from >= K:
         raise ValueError(f"keep_from must be < K = {K}, got {keep_from}")
-    f = cfg.schedule_for(record.Ts)
+    sched: _ScheduleArgs = _schedule_args(cfg.schedule_for(record.Ts))
     theta = np.empty((N, K - keep_from, m))
     no = np.zeros((0, K))
     kernels.online_series(
         np.ascontiguousarray(record.y), np.ascontiguousarray(record.r), order.na, order.nb,
         order.nk, order.start, np.full(N, K, dtype=np.int64), keep_from, float(cfg.p0),
-        *_schedule_args(f), -1, 1e8,
+        *sched, -1, 1e8,
         np.zeros(m), np.ones(m), np.eye(m, 1), np.ones(1), cfg.window, cfg.rearm,
         np.array([np.inf]), np.array([np.inf]), np.zeros(1, bool), np.zeros(1, bool),
         np.array([-1]), theta, np.zeros((0, 0, 1)), no, no.copy(), no.copy(),
@@ -500,7 +504,7 @@ def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: A
     if pca.n_features != m:
         raise ValueError(f"pca has {pca.n_features} features, the ARX order {m} parameters")
     Ts = record.Ts
-    f = cfg.schedule_for(Ts)
+    sched: _ScheduleArgs = _schedule_args(cfg.schedule_for(Ts))
     N, K = record.y.shape
     start = order.start
     if K <= start:
@@ -531,7 +535,7 @@ def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: A
     onset = np.empty((R, K), dtype=bool)
     kernels.online_series(
         np.ascontiguousarray(record.y), np.ascontiguousarray(record.r), order.na, order.nb,
-        order.nk, start, arm_runs, keep_from, float(cfg.p0), *_schedule_args(f),
+        order.nk, start, arm_runs, keep_from, float(cfg.p0), *sched,
         cfg.release_steps(Ts), 1e8, np.ascontiguousarray(pca.mean),
         1.0 / pca.scale, np.ascontiguousarray(pca.loadings),
         1.0 / pca.eigenvalues[:a], cfg.window, cfg.rearm, lim_g, q_g, qg, fb_g, trace_idx,

@@ -28,16 +28,31 @@ of piecewise-constant loop coefficients.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
 
 import numpy as np
 from numba import njit, prange
+from numpy.typing import NDArray
+
+# Array types of the kernels' arguments (C-contiguous, as the callers pass them).
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+_Kernel = TypeVar("_Kernel", bound=Callable[..., Any])
 
 
-def _kernel(parallel: bool = False):
+def _kernel(parallel: bool = False) -> Callable[[_Kernel], _Kernel]:
     """``njit`` as every kernel uses it: cached on disk; ``error_model="numpy"`` (a division by
     zero gives inf/NaN like numpy instead of a per-division Python check: inputs are validated
-    before they get here)."""
-    return njit(cache=True, error_model="numpy", parallel=parallel)
+    before they get here).
+
+    Typed as returning the function itself: numba's dispatcher is called with the arguments of
+    the Python function, so its annotations are what the type checker sees at the call sites.
+    """
+    return cast(Callable[[_Kernel], _Kernel],
+                njit(cache=True, error_model="numpy", parallel=parallel))
 
 __all__ = [
     "LAW_BACK_CALCULATION", "LAW_CLAMPING", "LAW_NONE", "LAW_RELAY",
@@ -83,8 +98,10 @@ def _plant_update(x, Ad, Bd, ua, out):
 
 
 @_kernel(parallel=True)
-def simulate_loop(r, v, x0, u0, seg_k, Ad, Bd, C, Ks, Kp, ki, kt, law, u_min, u_max,
-                  relay_h, relay_eps, delay, y_out, u_out, x_out):
+def simulate_loop(r: FloatArray, v: FloatArray, x0: FloatArray, u0: FloatArray, seg_k: IntArray, Ad: FloatArray, Bd: FloatArray,
+                  C: FloatArray, Ks: FloatArray, Kp: FloatArray, ki: FloatArray, kt: FloatArray, law: int, u_min: float,
+                  u_max: float, relay_h: float, relay_eps: float, delay: int, y_out: FloatArray,
+                  u_out: FloatArray, x_out: FloatArray) -> None:
     """Hybrid closed loop of paper Fig. 1 for ``N`` runs (simulation.py).
 
     Per sample ``k``: ``y = Ks (C x) + v``; ``u = law(r - y)``; the motor sees ``u(k - d)``
@@ -153,11 +170,12 @@ def simulate_loop(r, v, x0, u0, seg_k, Ad, Bd, C, Ks, Kp, ki, kt, law, u_min, u_
 
 
 @_kernel()
-def draw_noise(gen, r0, sd_r, sd_v, r_out, v_out):
+def draw_noise(gen: np.random.Generator, r0: float, sd_r: float, sd_v: float, r_out: FloatArray,
+               v_out: FloatArray) -> None:
     """Dither then sensor noise of one run from its generator: ``r = r0 + sd_r z1``,
     ``v = sd_v z2`` with ``z1, z2`` the generator's next ``2 K`` standard normals (the same
     stream and values as ``gen.standard_normal(K)`` twice in numpy)."""
-    K = r_out.shape[0]
+    K: int = r_out.shape[0]
     z = gen.standard_normal(K)
     for k in range(K):
         r_out[k] = r0 + sd_r * z[k]
@@ -167,7 +185,8 @@ def draw_noise(gen, r0, sd_r, sd_v, r_out, v_out):
 
 
 @_kernel()
-def pi_rows(e, integ, Kp, ki, kt, u_min, u_max, law, u_out):
+def pi_rows(e: FloatArray, integ: FloatArray, Kp: FloatArray, ki: FloatArray, kt: FloatArray, u_min: float, u_max: float,
+            law: int, u_out: FloatArray) -> None:
     """One PI sample for ``N`` rows (controller.pi_step); ``integ`` updated in place."""
     for i in range(e.shape[0]):
         u_out[i], integ[i] = _pi_update(e[i], integ[i], Kp[i], ki[i], kt[i], u_min, u_max, law)
@@ -189,7 +208,8 @@ def _tau(k, kf, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps):
 
 
 @_kernel()
-def tau_values(k, kf, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps, out):
+def tau_values(k: IntArray, kf: IntArray, Ts: float, tau_s: float, tau_n: float, tau_f: float,
+               beta: float, startup_steps: int, recover_steps: int, out: FloatArray) -> None:
     """:func:`_tau` over flat int64 arrays ``k`` and ``kf`` (same length), into ``out``."""
     for i in range(k.shape[0]):
         out[i] = _tau(k[i], kf[i], Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)
@@ -246,9 +266,11 @@ def _lambda(k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, reco
 
 
 @_kernel(parallel=True)
-def rls_series(Phi, y, theta0, p0, start, det, const_lam, Ts, tau_s, tau_n, tau_f, beta,
-               startup_steps, recover_steps, trace_max, theta_out, lam_out, tau_out,
-               guarded_out, P_out):
+def rls_series(Phi: FloatArray, y: FloatArray, theta0: FloatArray, p0: float, start: int, det: BoolArray,
+               const_lam: float, Ts: float, tau_s: float, tau_n: float, tau_f: float,
+               beta: float, startup_steps: int, recover_steps: int, trace_max: float,
+               theta_out: FloatArray, lam_out: FloatArray, tau_out: FloatArray, guarded_out: BoolArray,
+               P_out: FloatArray) -> None:
     """Whole-record RLS for ``N`` runs (rls.rls).
 
     Phi : (N, K, m); y : (N, K); theta0 : (N, m); det : (N, K) bool, True at every ``k_f``
@@ -283,7 +305,8 @@ def rls_series(Phi, y, theta0, p0, start, det, const_lam, Ts, tau_s, tau_n, tau_
 
 
 @_kernel()
-def rls_rows(theta, P, Phi, y, lam, trace_max, lam_out, guarded_out):
+def rls_rows(theta: FloatArray, P: FloatArray, Phi: FloatArray, y: FloatArray, lam: FloatArray, trace_max: float,
+             lam_out: FloatArray, guarded_out: BoolArray) -> None:
     """One RLS step for ``N`` rows in place (the step-wise RecursiveLeastSquares)."""
     m = theta.shape[1]
     g = np.empty(m)
@@ -351,7 +374,7 @@ def _standardize_project(theta, mean, inv_scale, P, x_out, s_out):
 
 
 @_kernel(parallel=True)
-def scores_series(theta, mean, inv_scale, P, out):
+def scores_series(theta: FloatArray, mean: FloatArray, inv_scale: FloatArray, P: FloatArray, out: FloatArray) -> None:
     """Eq. (4)-(6) for ``B`` rows: ``theta`` (B, m) -> scores ``out`` (B, a), with the
     detector's arithmetic (:func:`_standardize_project`)."""
     B, m = theta.shape
@@ -361,7 +384,7 @@ def scores_series(theta, mean, inv_scale, P, out):
 
 
 @_kernel(parallel=True)
-def t2_series(scores, inv_eig, out):
+def t2_series(scores: FloatArray, inv_eig: FloatArray, out: FloatArray) -> None:
     """Left side of eq. (7) for ``B`` rows of scores (B, a), with the detector's arithmetic."""
     for i in prange(scores.shape[0]):
         out[i] = _t2(scores[i], inv_eig)
@@ -403,8 +426,10 @@ def _alarm_update(exceed, counted, armed, below, rearm):
 
 
 @_kernel()
-def detector_rows(theta, active, mean, inv_scale, P, inv_eig, limit, rearm, ring, sums, pos,
-                  count, pushes, armed, below, cd_out, fd_out, onset_out):
+def detector_rows(theta: FloatArray, active: BoolArray, mean: FloatArray, inv_scale: FloatArray, P: FloatArray,
+                  inv_eig: FloatArray, limit: float, rearm: int, ring: FloatArray, sums: FloatArray,
+                  pos: IntArray, count: IntArray, pushes: IntArray, armed: BoolArray, below: IntArray,
+                  cd_out: FloatArray, fd_out: BoolArray, onset_out: BoolArray) -> None:
     """One step of the sliding-window detector for ``N`` rows (detection.WindowDetector).
 
     ring : (N, L, a) scores and sums (N, a) their running sums (:func:`_window_step`); pos,
@@ -438,7 +463,7 @@ def detector_rows(theta, active, mean, inv_scale, P, inv_eig, limit, rearm, ring
 
 
 @_kernel(parallel=True)
-def centroid_series(x, L, out):
+def centroid_series(x: FloatArray, L: int, out: FloatArray) -> None:
     """Trailing window means of ``x`` (N, K, c) into ``out`` (N, K, c) with the on-line
     detector's arithmetic (:func:`_window_step`); rows ``k < L - 1`` average the zeros the ring
     starts with (callers mark them invalid)."""
@@ -452,7 +477,8 @@ def centroid_series(x, L, out):
 
 
 @_kernel(parallel=True)
-def signal_t2_series(r, y, u, lags, mean, inv_scale, P, inv_eig, L, arm, out):
+def signal_t2_series(r: FloatArray, y: FloatArray, u: FloatArray, lags: int, mean: FloatArray, inv_scale: FloatArray,
+                     P: FloatArray, inv_eig: FloatArray, L: int, arm: int, out: FloatArray) -> None:
     """Centroid T^2 of lagged loop signals (the "traditional" signal PCA, signalpca.py).
 
     ``z(k) = [r(k), y(k), u(k), r(k-1), ..., u(k-lags)]`` (zeros before the record), projected
@@ -492,7 +518,7 @@ def signal_t2_series(r, y, u, lags, mean, inv_scale, P, inv_eig, L, arm, out):
 
 
 @_kernel()
-def alarm_series(exceed, counted, rearm, onset_out):
+def alarm_series(exceed: BoolArray, counted: BoolArray, rearm: int, onset_out: BoolArray) -> None:
     """The detector latch over whole records: exceed, counted (N, K) bool -> onset_out."""
     N, K = exceed.shape
     for i in range(N):
@@ -504,10 +530,14 @@ def alarm_series(exceed, counted, rearm, onset_out):
 
 
 @_kernel(parallel=True)
-def online_series(y, r, na, nb, nk, start, arm_runs, keep_from, p0, const_lam, Ts, tau_s, tau_n,
-                  tau_f, beta, startup_steps, recover_steps, release_steps, trace_max,
-                  mean, inv_scale, P, inv_eig, L, rearm, limits, q_limits, q_on, feedback,
-                  trace, theta_out, scores_out, cd_out, q_out, tau_out, fd_out, onset_out):
+def online_series(y: FloatArray, r: FloatArray, na: int, nb: int, nk: int, start: int, arm_runs: IntArray,
+                  keep_from: int, p0: float, const_lam: float, Ts: float, tau_s: float,
+                  tau_n: float, tau_f: float, beta: float, startup_steps: int,
+                  recover_steps: int, release_steps: int, trace_max: float, mean: FloatArray,
+                  inv_scale: FloatArray, P: FloatArray, inv_eig: FloatArray, L: int, rearm: int,
+                  limits: FloatArray, q_limits: FloatArray, q_on: BoolArray, feedback: BoolArray, trace: IntArray,
+                  theta_out: FloatArray, scores_out: FloatArray, cd_out: FloatArray, q_out: FloatArray,
+                  tau_out: FloatArray, fd_out: BoolArray, onset_out: BoolArray) -> None:
     """The on-line loop of the scheme (diagnosis.online_arx) for ``G * N`` rows.
 
     Row ``g * N + i`` is run ``i`` of ``y, r`` (N, K) with limits ``limits[g]``,
@@ -704,8 +734,9 @@ def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True)
 
 
 @_kernel(parallel=True)
-def isolate_rows(D, unit, norms, weight, active, angles, an_out, fm_out, index_out, sign_out,
-                 angle_out, mag_out):
+def isolate_rows(D: FloatArray, unit: FloatArray, norms: FloatArray, weight: FloatArray, active: BoolArray, angles: bool,
+                 an_out: FloatArray, fm_out: FloatArray, index_out: IntArray, sign_out: IntArray,
+                 angle_out: FloatArray, mag_out: FloatArray) -> None:
     """:func:`_isolate_row` for ``B`` rows of ``D`` (B, m) (the functions of isolation.py),
     in blocks of rows (one scratch vector per block, not per row)."""
     B, m = D.shape
@@ -722,8 +753,10 @@ def isolate_rows(D, unit, norms, weight, active, angles, an_out, fm_out, index_o
 
 
 @_kernel(parallel=True)
-def isolate_series(theta, theta_nom, T, identity, unit, norms, weight, active, onset,
-                   deviation, L, record_from, an_out, fm_out, fi_out):
+def isolate_series(theta: FloatArray, theta_nom: FloatArray, T: FloatArray, identity: bool, unit: FloatArray,
+                   norms: FloatArray, weight: FloatArray, active: BoolArray, onset: BoolArray, deviation: int,
+                   L: int, record_from: int, an_out: FloatArray, fm_out: FloatArray,
+                   fi_out: IntArray) -> None:
     """Isolation along whole records (diagnosis.diagnose): theta (N, K, m) -> an, fm (N, K, p),
     fi (N, K) int64 (``sign * (index + 1)``, 0 where not ``active``).
 
@@ -802,7 +835,7 @@ def isolate_series(theta, theta_nom, T, identity, unit, norms, weight, active, o
 
 
 @_kernel()
-def cusum_kernel(llr, start):
+def cusum_kernel(llr: FloatArray, start: int) -> tuple[FloatArray, IntArray]:
     """Page's CUSUM ``g(k) = max(0, g(k-1) + llr(k))`` per row from sample ``start`` on.
 
     ``llr`` (N, K) float64.  Returns ``g`` (N, K) (0 before ``start``) and ``last0`` (N, K)
@@ -828,7 +861,7 @@ def cusum_kernel(llr, start):
 
 
 @_kernel()
-def episodes_kernel(g, thr):
+def episodes_kernel(g: FloatArray, thr: FloatArray) -> tuple[BoolArray, BoolArray, IntArray]:
     """Alarm episodes from channel statistics ``g`` (N, K, C) and thresholds ``thr`` (C,).
 
     An episode starts (``onset``) at the first sample where some channel reaches its
@@ -884,7 +917,8 @@ def _response_step(dl, phi_k, j, na, Fg, Dg, Wg):
 
 
 @_kernel()
-def switched_response_kernel(phi, t0, k_end, F, D, W):
+def switched_response_kernel(phi: FloatArray, t0: int, k_end: int, F: FloatArray, D: FloatArray,
+                             W: FloatArray) -> FloatArray:
     """Switched responses ``Delta_g(k)``, ``k = t0 .. k_end``, of ``G`` hypotheses (G, n).
 
     ``Delta(t0) = 0`` (the switch sample's output is unaffected); for ``1 <= j < na``
@@ -910,7 +944,8 @@ def switched_response_kernel(phi, t0, k_end, F, D, W):
 
 
 @_kernel()
-def switched_rss_kernel(r0, phi, s, k_end, t0s, F, D, W):
+def switched_rss_kernel(r0: FloatArray, phi: FloatArray, s: int, k_end: int, t0s: IntArray, F: FloatArray,
+                        D: FloatArray, W: FloatArray) -> FloatArray:
     """Residual sums of squares of switched hypotheses over the span ``[s, k_end]``.
 
     Hypothesis ``(g, c)``: nominal up to the switch sample ``t0s[c] >= s``, then the response
