@@ -40,9 +40,11 @@ settle this; the book reports it as "partly reproduced".
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ._validate import check_int
 from .arx import ARXOrder, fit_arx, fit_quality, predict_arx
@@ -53,7 +55,7 @@ from .tuning import relay_autotune
 __all__ = ["closed_loop_matrix", "spectral_radius", "ultimate_gain", "DelayRow", "delay_study"]
 
 
-def closed_loop_matrix(config: LoopConfig) -> np.ndarray:
+def closed_loop_matrix(config: LoopConfig) -> NDArray[np.float64]:
     """State matrix of the linear discrete closed loop (no saturation), shape (nx + 1 + d,)*2.
 
     State ``[x(k), I(k), u(k-1), .., u(k-d)]`` — the plant's ``nx`` physical states
@@ -102,7 +104,7 @@ def ultimate_gain(config: LoopConfig, tol: float = 1e-6) -> tuple[float, float]:
     Tu : float
         ``2 pi Ts / angle`` of the critical eigenvalue [s].
     """
-    def rho(kp):
+    def rho(kp: float) -> tuple[float, LoopConfig]:
         cfg = replace(config, controller=replace(config.controller, Kp=kp, Ti=1e12))
         return spectral_radius(cfg), cfg
 
@@ -117,7 +119,7 @@ def ultimate_gain(config: LoopConfig, tol: float = 1e-6) -> tuple[float, float]:
     ev = np.linalg.eigvals(closed_loop_matrix(rho(hi)[1]))
     crit = ev[np.argmax(np.abs(ev))]
     ang = abs(np.angle(crit))
-    return hi, (2 * np.pi * config.Ts / ang) if ang > 0 else np.inf
+    return hi, float(2 * np.pi * config.Ts / ang) if ang > 0 else np.inf
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,7 @@ class DelayRow:
     residual_std: float
 
 
-def delay_study(delays=range(8), base: LoopConfig = LoopConfig(), seed: int = 0,
+def delay_study(delays: Iterable[int] = range(8), base: LoopConfig = LoopConfig(), seed: int = 0,
                 order: ARXOrder = ARXOrder(), duration: float = 1200.0,
                 relay_h: float = 0.1) -> list[DelayRow]:
     """Measure, for each loop delay ``d``, the evidence listed in the module docstring.

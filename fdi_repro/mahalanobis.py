@@ -35,6 +35,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
 from ._validate import as_finite_array, check_positive, check_probability
@@ -66,7 +67,7 @@ class GaussianTemplates:
     precision: np.ndarray
     rank: int
     Omega: np.ndarray
-    names: tuple
+    names: tuple[str, ...]
 
 
 def fit_gaussian_templates(nominal: NominalModel, imx: InfluenceMatrix,
@@ -86,7 +87,8 @@ def fit_gaussian_templates(nominal: NominalModel, imx: InfluenceMatrix,
                              names=tuple(imx.names))
 
 
-def mahalanobis_glr(dtheta, model: GaussianTemplates) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mahalanobis_glr(dtheta: ArrayLike, model: GaussianTemplates
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """``Lambda_j``, ``Delta gamma_j*`` (both (..., p)) and ``D_j`` (..., p) of ``dtheta`` (..., m)."""
     if not isinstance(model, GaussianTemplates):
         raise ValueError("model must be a GaussianTemplates")
@@ -102,8 +104,10 @@ def mahalanobis_glr(dtheta, model: GaussianTemplates) -> tuple[np.ndarray, np.nd
     return lam, proj / q, total[..., None] - 2.0 * lam
 
 
-def mahalanobis_isolation(dtheta, model: GaussianTemplates, active=None, margin: float = 9.2,
-                          alpha: float = 1e-3, tolerance: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def mahalanobis_isolation(dtheta: ArrayLike, model: GaussianTemplates,
+                          active: ArrayLike | None = None, margin: float = 9.2,
+                          alpha: float = 1e-3, tolerance: float = 1.0
+                          ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Isolation codes and magnitudes from the Mahalanobis GLR (see the module docstring).
 
     Parameters
@@ -118,6 +122,14 @@ def mahalanobis_isolation(dtheta, model: GaussianTemplates, active=None, margin:
         Level of the chi-square test of ``D_best`` (``m - 1`` degrees of freedom).
     tolerance : float
         Multiplier of the chi-square quantile (>= 1 loosens the test).
+
+    Returns
+    -------
+    code : ndarray of int64, shape (...)
+        ``+-(j + 1)`` for template ``j``, 0 for none (not yet isolated, or inactive),
+        :data:`~fdi_repro.schemes.UNKNOWN` where no template explains ``dtheta``.
+    magnitude : ndarray of float, shape (...)
+        ``Delta gamma_j*`` of the named template; NaN where none is named.
     """
     check_positive(margin, "margin", allow_zero=True)
     check_probability(alpha, "alpha")

@@ -7,7 +7,10 @@ interval.
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Collection, Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -15,16 +18,19 @@ from .mcsummary import write_summary
 from .montecarlo import MonteCarloResult
 from .scenarios import FAULT_TIME
 
+if TYPE_CHECKING:   # matplotlib is imported when a figure is drawn, not with the module
+    from matplotlib.figure import Figure
+
 __all__ = ["plot_roc", "plot_delays", "plot_confusion", "plot_magnitudes", "plot_held_isolation",
            "write_outputs"]
 
 
-def _figure(figsize):
+def _figure(figsize: tuple[float, float]) -> Figure:
     from matplotlib.figure import Figure
     return Figure(figsize=figsize, layout="constrained")
 
 
-def plot_roc(summary: dict):
+def plot_roc(summary: Mapping[str, Any]) -> Figure:
     """ROC curves (pooled over fault scenarios) of each statistic, with operating points."""
     fig = _figure((11.0, 5.0))
     roc = summary.get("roc", {})
@@ -54,7 +60,7 @@ def plot_roc(summary: dict):
     return fig
 
 
-def plot_delays(result: MonteCarloResult, variant: str = "paper"):
+def plot_delays(result: MonteCarloResult, variant: str = "paper") -> Figure:
     """Histograms of the detection delay per fault scenario (log-spaced bins)."""
     faults = [s for s in result.plan.scenarios if s.is_fault]
     ncol = 4
@@ -66,7 +72,8 @@ def plot_delays(result: MonteCarloResult, variant: str = "paper"):
         ax = fig.add_subplot(nrow, ncol, j + 1)
         d = result.column("detection_delay_s", variant, s.name)
         ok = np.isfinite(d)
-        ax.hist(np.maximum(d[ok], Ts * 0.5), bins=bins, color="tab:blue")
+        # matplotlib types bins as int | Sequence[float] | str; hist takes an array just as well
+        ax.hist(np.maximum(d[ok], Ts * 0.5), bins=bins, color="tab:blue")  # type: ignore[arg-type]
         ax.set_xscale("log")
         from .metrics import wilson_interval
         lo, hi = wilson_interval(int(np.sum(~ok)), ok.size)
@@ -80,7 +87,7 @@ def plot_delays(result: MonteCarloResult, variant: str = "paper"):
     return fig
 
 
-def plot_confusion(summary: dict, variant: str = "paper"):
+def plot_confusion(summary: Mapping[str, Any], variant: str = "paper") -> Figure:
     """Confusion matrices (true fault vs isolated parameter x sign) at the horizons."""
     conf = summary["variants"][variant]["confusion"]
     keys = list(conf)
@@ -105,7 +112,8 @@ def plot_confusion(summary: dict, variant: str = "paper"):
     return fig
 
 
-def plot_magnitudes(result: MonteCarloResult, variants=("paper", "secant")):
+def plot_magnitudes(result: MonteCarloResult,
+                    variants: Sequence[str] = ("paper", "secant")) -> Figure:
     """Eq. (12) magnitude (mean of the last 30 s) against the true ``Delta gamma``."""
     plan = result.plan
     names = plan.names
@@ -132,11 +140,23 @@ def plot_magnitudes(result: MonteCarloResult, variants=("paper", "secant")):
     return fig
 
 
-def plot_held_isolation(result: MonteCarloResult, variants=("paper", "structured"),
-                        scenarios=None, horizon: float = 360.0):
+def plot_held_isolation(result: MonteCarloResult, variants: Sequence[str] = ("paper", "structured"),
+                        scenarios: Collection[str] | None = None,
+                        horizon: float = 360.0) -> Figure:
     """Time-to-isolation curves: the fraction of runs whose isolation is correct and held to
     the end of the run, against the time after the fault (empirical CDF of
-    ``held_isolation_s``; runs never held stay out), per scenario and variant."""
+    ``held_isolation_s``; runs never held stay out), per scenario and variant.
+
+    Parameters
+    ----------
+    result : MonteCarloResult
+    variants : sequence of str
+        Variants drawn (those not in the plan are skipped).
+    scenarios : collection of str, optional
+        Names of the scenarios drawn; default those whose parameter has an influence vector.
+    horizon : float
+        Time after the fault [s] up to which the curves are drawn.
+    """
     plan = result.plan
     names = plan.variant_names
     variants = [v for v in variants if v in names]
@@ -165,7 +185,8 @@ def plot_held_isolation(result: MonteCarloResult, variants=("paper", "structured
     return fig
 
 
-def write_outputs(result: MonteCarloResult, out_dir, plots: bool = True) -> dict:
+def write_outputs(result: MonteCarloResult, out_dir: str | os.PathLike[str],
+                  plots: bool = True) -> dict[str, Any]:
     """Write ``runs.csv``, ``summary.json`` and (optionally) the PNG plots into ``out_dir``,
     each file atomically.
 
@@ -178,8 +199,7 @@ def write_outputs(result: MonteCarloResult, out_dir, plots: bool = True) -> dict
     paths = write_summary(result, out)
     summary = paths["summary"]
     if plots:
-        from .outputs import atomic_write
-        figs = {}
+        figs: dict[str, Figure] = {}
         if any(isinstance(d, dict) and "curve" in d for d in summary["roc"].values()):
             figs["roc.png"] = plot_roc(summary)
         names = result.plan.variant_names

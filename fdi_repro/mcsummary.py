@@ -13,9 +13,13 @@ from __future__ import annotations
 
 import csv
 import math
+import os
+from collections.abc import Mapping
 from pathlib import Path
+from typing import IO, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import metrics as M
 from .montecarlo import MonteCarloResult
@@ -30,12 +34,12 @@ LABEL_KEYS = ("label_1s", "label_30s", "label_120s", "label_end", "label_majorit
 PFA_POINTS = (0.01, 0.05, 0.1)
 
 
-def _f(x) -> float | None:
+def _f(x: float) -> float | None:
     x = float(x)
     return x if math.isfinite(x) else None
 
 
-def _frac(d: dict, key: str, flags) -> None:
+def _frac(d: dict[str, Any], key: str, flags: ArrayLike) -> None:
     """``d[key]`` the fraction of True among ``flags`` and ``d[key + "_ci"]`` its interval."""
     f = M.fraction_summary(flags)
     d[key] = f["value"]
@@ -48,7 +52,7 @@ def _pd_at(pfa: np.ndarray, pd: np.ndarray, target: float) -> float:
     return float(pd[ok].max()) if ok.any() else 0.0
 
 
-def _roc_summary(result: MonteCarloResult) -> dict:
+def _roc_summary(result: MonteCarloResult) -> dict[str, Any]:
     plan = result.plan
     scen = result.roc_scenario
     nominal = scen == "nominal"
@@ -59,12 +63,12 @@ def _roc_summary(result: MonteCarloResult) -> dict:
            "constant-forgetting T2": plan.constant.limit if plan.constant else None,
            "signal-pca T2": plan.signal.limit if plan.signal else None}
     fault_names = [s.name for s in plan.scenarios if s.is_fault]
-    out = {}
+    out: dict[str, Any] = {}
     for m, sc in result.roc.items():
         neg = sc["nominal_region"][nominal]
         neg_w = sc["fault_window"][nominal]
         pos_all = sc["after_fault"][~nominal]
-        d = {"operating_threshold": ops.get(m), "per_scenario_auc": {},
+        d: dict[str, Any] = {"operating_threshold": ops.get(m), "per_scenario_auc": {},
              "per_scenario_auc_matched_window": {}, "n_negative": int(neg.size),
              "n_positive": int(pos_all.size)}
         for nm in fault_names:
@@ -93,7 +97,7 @@ def _roc_summary(result: MonteCarloResult) -> dict:
     return out
 
 
-def summarize_table(result: MonteCarloResult) -> dict:
+def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
     """The JSON summary: per variant and scenario rates, delays, isolation, magnitudes; ROC.
 
     Returns
@@ -112,12 +116,13 @@ def summarize_table(result: MonteCarloResult) -> dict:
     iso_cols = [f"{nm}{s}" for nm in names for s in "+-"] + ["unknown", "not yet", "none",
                                                              "undetected"]
     fault_labels = list(dict.fromkeys(s.label for s in plan.scenarios if s.is_fault))
-    summary = {"config": {"runs_per_scenario": result.n_runs, "seed": result.seed,
-                          "scenarios": [s.name for s in plan.scenarios],
-                          "variants": list(plan.variant_names), "workers": result.workers,
-                          "chunk_size": result.chunk_size, "elapsed_s": result.elapsed_s,
-                          "total_runs": result.n_runs * len(plan.scenarios)},
-               "setup": plan.describe(), "checks": {}, "variants": {}}
+    config = {"runs_per_scenario": result.n_runs, "seed": result.seed,
+              "scenarios": [s.name for s in plan.scenarios],
+              "variants": list(plan.variant_names), "workers": result.workers,
+              "chunk_size": result.chunk_size, "elapsed_s": result.elapsed_s,
+              "total_runs": result.n_runs * len(plan.scenarios)}
+    summary: dict[str, Any] = {"config": config, "setup": plan.describe(), "checks": {},
+                               "variants": {}}
     for var in plan.variants:
         v = var.name
         sel = T["variant"] == v
@@ -188,7 +193,7 @@ def summarize_table(result: MonteCarloResult) -> dict:
     return to_jsonable(summary)
 
 
-def _csv_value(x):
+def _csv_value(x: object) -> str:
     if isinstance(x, (bool, np.bool_)):
         return "1" if x else "0"
     if isinstance(x, (float, np.floating)):
@@ -198,14 +203,14 @@ def _csv_value(x):
     return "" if x is None else str(x)
 
 
-def write_csv(result: MonteCarloResult, path) -> Path:
+def write_csv(result: MonteCarloResult, path: str | os.PathLike[str]) -> Path:
     """Write the per-run table as a tidy CSV (one row per run x variant; empty = missing),
     atomically."""
     T = result.table
     keys = list(T)
     cols = [T[k].tolist() if T[k].dtype != object else list(T[k]) for k in keys]
 
-    def write(fh):
+    def write(fh: IO[str]) -> None:
         w = csv.writer(fh)
         w.writerow(keys)
         for row in zip(*cols):
@@ -214,25 +219,26 @@ def write_csv(result: MonteCarloResult, path) -> Path:
     return atomic_write(path, write, newline="")
 
 
-def write_summary(result: MonteCarloResult, out_dir) -> dict:
+def write_summary(result: MonteCarloResult, out_dir: str | os.PathLike[str]) -> dict[str, Any]:
     """Write ``runs.csv`` and ``summary.json`` into ``out_dir`` (atomically); return the paths
-    and, under ``"summary"``, the summary."""
+    (file name -> :class:`~pathlib.Path`) and, under ``"summary"``, the summary
+    (:func:`summarize_table`)."""
     out = Path(out_dir)
-    paths = {"runs.csv": write_csv(result, out / "runs.csv")}
+    paths: dict[str, Any] = {"runs.csv": write_csv(result, out / "runs.csv")}
     summary = summarize_table(result)
     paths["summary.json"] = write_json(out / "summary.json", summary)
     paths["summary"] = summary
     return paths
 
 
-def _pct_ci(d: dict, key: str) -> str:
+def _pct_ci(d: Mapping[str, Any], key: str) -> str:
     v, ci = d.get(key), d.get(key + "_ci")
     if v is None:
         return "-"
     return f"{v:.0%} [{ci[0]:.0%}, {ci[1]:.0%}]" if ci else f"{v:.0%}"
 
 
-def headline(summary: dict) -> str:
+def headline(summary: Mapping[str, Any]) -> str:
     """A few lines for the terminal: false alarms of every variant, the paper's per scenario."""
     lines = []
     n = summary["config"]["runs_per_scenario"]

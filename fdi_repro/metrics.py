@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from .isolation import UNKNOWN
 from .scenarios import fault_label
@@ -86,7 +87,7 @@ def _first_true(mask: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- detection
-def first_onset_after(onset: ArrayLike, from_step) -> np.ndarray:
+def first_onset_after(onset: ArrayLike, from_step: ArrayLike) -> NDArray[np.int64]:
     """First detection instant at or after ``from_step`` in each run.
 
     Plain-language definition: for every run, the earliest sample ``k >= from_step`` at which a
@@ -108,7 +109,7 @@ def first_onset_after(onset: ArrayLike, from_step) -> np.ndarray:
     return _first_true(mask)
 
 
-def detection_delays(onset: ArrayLike, fault_step, Ts: float) -> np.ndarray:
+def detection_delays(onset: ArrayLike, fault_step: ArrayLike, Ts: float) -> NDArray[np.float64]:
     """Detection delay of each run [s].
 
     Plain-language definition: time from the fault to the first alarm that starts at or after
@@ -135,7 +136,8 @@ def detection_delays(onset: ArrayLike, fault_step, Ts: float) -> np.ndarray:
     return np.where(det >= 0, (det - kf) * Ts, np.nan)
 
 
-def false_alarm_counts(onset: ArrayLike, start_step, fault_step) -> np.ndarray:
+def false_alarm_counts(onset: ArrayLike, start_step: ArrayLike,
+                       fault_step: ArrayLike) -> NDArray[np.int64]:
     """Number of false alarms of each run.
 
     Plain-language definition: how many alarms start in the monitored fault-free part of the
@@ -155,7 +157,7 @@ def false_alarm_counts(onset: ArrayLike, start_step, fault_step) -> np.ndarray:
 
 
 def false_alarm_rate(counts: ArrayLike, monitored_s: ArrayLike,
-                     rng: np.random.Generator | None = None, n_boot: int = 2000) -> dict:
+                     rng: np.random.Generator | None = None, n_boot: int = 2000) -> dict[str, Any]:
     """False-alarm rate over a set of runs.
 
     Plain-language definition: the total number of false alarms divided by the total monitored
@@ -193,7 +195,7 @@ def false_alarm_rate(counts: ArrayLike, monitored_s: ArrayLike,
         raise ValueError("monitored_s must be finite and >= 0")
     hours = float(t.sum()) / 3600.0
     total = int(c.sum())
-    out = {"per_hour": total / hours if hours > 0 else float("nan"),
+    out: dict[str, Any] = {"per_hour": total / hours if hours > 0 else float("nan"),
            "fraction_runs": float(np.mean(c > 0)),
            "fraction_runs_ci": list(wilson_interval(int(np.sum(c > 0)), c.size)),
            "n_runs": int(c.size), "hours": hours, "count": total}
@@ -205,7 +207,7 @@ def false_alarm_rate(counts: ArrayLike, monitored_s: ArrayLike,
     return out
 
 
-def missed_detections(delays: ArrayLike) -> np.ndarray:
+def missed_detections(delays: ArrayLike) -> NDArray[np.bool_]:
     """Missed-detection flag of each fault run.
 
     Plain-language definition: a fault run is missed when no alarm starts between the fault and
@@ -215,7 +217,8 @@ def missed_detections(delays: ArrayLike) -> np.ndarray:
     return np.isnan(d)
 
 
-def quantile_summary(values: ArrayLike, quantiles: Sequence[float] = (0.05, 0.5, 0.95)) -> dict:
+def quantile_summary(values: ArrayLike,
+                     quantiles: Sequence[float] = (0.05, 0.5, 0.95)) -> dict[str, Any]:
     """Median and quantiles of the finite entries of ``values`` (e.g. detection delays).
 
     Plain-language definition: among the runs where the quantity exists (not ``NaN``), the
@@ -231,7 +234,7 @@ def quantile_summary(values: ArrayLike, quantiles: Sequence[float] = (0.05, 0.5,
     """
     v = np.asarray(values, dtype=float).ravel()
     ok = v[np.isfinite(v)]
-    out = {"n": int(ok.size), "n_missing": int(v.size - ok.size)}
+    out: dict[str, Any] = {"n": int(ok.size), "n_missing": int(v.size - ok.size)}
     qs = [float(q) for q in quantiles]
     if any(not 0 <= q <= 1 for q in qs):
         raise ValueError(f"quantiles must lie in [0, 1], got {quantiles!r}")
@@ -249,7 +252,8 @@ def quantile_summary(values: ArrayLike, quantiles: Sequence[float] = (0.05, 0.5,
 
 
 # --------------------------------------------------------------------------- isolation
-def first_match_after(codes: ArrayLike, from_step, target) -> np.ndarray:
+def first_match_after(codes: ArrayLike, from_step: ArrayLike,
+                      target: ArrayLike) -> NDArray[np.int64]:
     """First sample at or after ``from_step`` where ``codes`` equals ``target``, per run.
 
     Parameters
@@ -277,8 +281,9 @@ def first_match_after(codes: ArrayLike, from_step, target) -> np.ndarray:
     return _first_true(mask)
 
 
-def isolation_delays(codes: ArrayLike, detection_step, true_code, fault_step,
-                     Ts: float) -> tuple[np.ndarray, np.ndarray]:
+def isolation_delays(codes: ArrayLike, detection_step: ArrayLike, true_code: ArrayLike,
+                     fault_step: ArrayLike,
+                     Ts: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Time to the first correct isolation, from the fault and from the detection [s].
 
     Plain-language definition: after the first alarm that follows the fault, the first sample
@@ -312,7 +317,8 @@ def isolation_delays(codes: ArrayLike, detection_step, true_code, fault_step,
     return (np.where(ok, (hit - kf) * Ts, np.nan), np.where(ok, (hit - det) * Ts, np.nan))
 
 
-def values_at_offsets(x: ArrayLike, base_step, offsets: Sequence[int], fill=0) -> np.ndarray:
+def values_at_offsets(x: ArrayLike, base_step: ArrayLike, offsets: Sequence[int],
+                      fill: bool | int | float = 0) -> np.ndarray:
     """``x[i, base_step[i] + offset]`` per run and offset, ``fill`` where out of range.
 
     Plain-language definition: the value of a signal a fixed number of samples after an event
@@ -339,7 +345,8 @@ def values_at_offsets(x: ArrayLike, base_step, offsets: Sequence[int], fill=0) -
     return out
 
 
-def code_labels(codes: ArrayLike, names: Sequence[str], unknown_code: int | None = None) -> np.ndarray:
+def code_labels(codes: ArrayLike, names: Sequence[str],
+                unknown_code: int | None = None) -> NDArray[np.str_]:
     """Labels ``"R+"``, ``"Kp-"``... of isolation codes ``+-(j + 1)``; ``"none"`` for 0.
 
     Parameters
@@ -370,7 +377,8 @@ def code_labels(codes: ArrayLike, names: Sequence[str], unknown_code: int | None
 
 def confusion_matrix(true_labels: ArrayLike, predicted: ArrayLike,
                      rows: Sequence[str] | None = None,
-                     cols: Sequence[str] | None = None) -> tuple[np.ndarray, list, list]:
+                     cols: Sequence[str] | None = None
+                     ) -> tuple[NDArray[np.int64], list[str], list[str]]:
     """Counts of (true label, predicted label) pairs.
 
     Plain-language definition: entry ``[i, j]`` is the number of runs whose true fault is
@@ -404,7 +412,7 @@ def confusion_matrix(true_labels: ArrayLike, predicted: ArrayLike,
     return out, rows, cols
 
 
-def magnitude_errors(estimates: ArrayLike, true_value) -> dict:
+def magnitude_errors(estimates: ArrayLike, true_value: ArrayLike) -> dict[str, float]:
     """Bias and RMSE of fault-magnitude estimates.
 
     Plain-language definition: with ``e = estimate - true`` over the runs where the estimate
@@ -430,7 +438,7 @@ def magnitude_errors(estimates: ArrayLike, true_value) -> dict:
 
 
 # --------------------------------------------------------------------------- ROC
-def interval_max(x: ArrayLike, start, stop) -> np.ndarray:
+def interval_max(x: ArrayLike, start: ArrayLike, stop: ArrayLike) -> NDArray[np.float64]:
     """Maximum of ``x[i, start[i]:stop[i]]`` per run; ``-inf`` for an empty interval.
 
     Used with first-crossing semantics: a threshold ``h`` is crossed somewhere in the interval
@@ -453,7 +461,8 @@ def interval_max(x: ArrayLike, start, stop) -> np.ndarray:
 
 
 def roc_curve(positive: ArrayLike, negative: ArrayLike,
-              thresholds: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+              thresholds: ArrayLike | None = None
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Receiver operating characteristic of a score thresholded as ``score > h``.
 
     Plain-language definition: for each threshold ``h``, the detection probability is the
@@ -530,7 +539,8 @@ def auc_rank(positive: ArrayLike, negative: ArrayLike) -> float:
 
 
 # --------------------------------------------------------------------------- intervals
-def wilson_interval(successes, n, confidence: float = 0.95) -> tuple[float, float]:
+def wilson_interval(successes: int | np.integer[Any], n: int | np.integer[Any],
+                    confidence: float = 0.95) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion ``successes / n``.
 
     Plain-language definition: the range of true proportions that are compatible, at the given
@@ -545,12 +555,12 @@ def wilson_interval(successes, n, confidence: float = 0.95) -> tuple[float, floa
     """
     from scipy import stats
 
-    k = np.asarray(successes)
-    if k.ndim != 0 or not np.issubdtype(k.dtype, np.integer):
+    arr = np.asarray(successes)
+    if arr.ndim != 0 or not np.issubdtype(arr.dtype, np.integer):
         raise ValueError(f"successes must be an integer count, got {successes!r}")
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise ValueError(f"n must be a non-negative integer, got {n!r}")
-    k = int(k)
+    k = int(arr)
     if not 0 <= k <= n:
         raise ValueError(f"successes must lie in [0, n = {n}], got {k}")
     if not 0 < confidence < 1:
@@ -565,7 +575,8 @@ def wilson_interval(successes, n, confidence: float = 0.95) -> tuple[float, floa
     return float(max(0.0, mid - half)), float(min(1.0, mid + half))
 
 
-def poisson_rate_interval(count, exposure: float, confidence: float = 0.95) -> tuple[float, float]:
+def poisson_rate_interval(count: int | np.integer[Any], exposure: float,
+                          confidence: float = 0.95) -> tuple[float, float]:
     """Exact (Garwood) interval of a Poisson rate ``count / exposure``.
 
     Plain-language definition: the range of event rates (e.g. false alarms per hour) compatible
@@ -585,7 +596,7 @@ def poisson_rate_interval(count, exposure: float, confidence: float = 0.95) -> t
     return float(lo / exposure), float(hi / exposure)
 
 
-def fraction_summary(flags: ArrayLike, level: float = 0.95) -> dict:
+def fraction_summary(flags: ArrayLike, level: float = 0.95) -> dict[str, Any]:
     """``{"value", "ci", "k", "n"}`` of a boolean per-run outcome (NaN entries ignored)."""
     f = np.asarray(flags, dtype=float).ravel()
     f = f[np.isfinite(f)]
@@ -627,10 +638,11 @@ RUN_METRICS = ("detected", "detection_delay_s", "false_alarms", "monitored_nomin
                "detected_fraction_after")
 
 
-def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step, start_step, Ts: float,
-                names: Sequence[str], true_code, true_delta, fi=None, fi_from: int = 0,
-                fm_tail=None, an_tail=None, horizons: Sequence[float] = (1.0, 30.0, 120.0),
-                magnitude_tail=None) -> dict:
+def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_step: int,
+                Ts: float, names: Sequence[str], true_code: ArrayLike, true_delta: ArrayLike,
+                fi: ArrayLike | None = None, fi_from: int = 0, fm_tail: ArrayLike | None = None,
+                an_tail: ArrayLike | None = None, horizons: Sequence[float] = (1.0, 30.0, 120.0),
+                magnitude_tail: ArrayLike | None = None) -> dict[str, np.ndarray]:
     """Every per-run number of a diagnosed batch (the one definition of them all).
 
     Used by :func:`fdi_repro.experiments.summarize` (the book's single runs) and by the Monte
