@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from .diagnosis import DiagnosisResult
 
 __all__ = ["IV_COLORS", "FAULT_LINE", "TRUE_STYLE", "check_result", "check_run", "iv_color",
-           "true_fault", "first_detection", "arm_step", "save", "maybe_save"]
+           "true_fault", "first_detection", "arm_step", "save", "maybe_save", "set_data"]
 
 #: Colours of the influence vectors (imx order) in every figure.
 IV_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
@@ -39,7 +39,7 @@ def check_result(result: Any) -> DiagnosisResult:
 def check_run(result: DiagnosisResult, run: Any) -> int:
     """``run`` as an int if it indexes a run of ``result`` (``0 <= run < N``), else ValueError."""
     n = result.n_runs
-    if isinstance(run, bool) or not isinstance(run, numbers.Integral) or not 0 <= run < n:
+    if isinstance(run, bool) or not isinstance(run, numbers.Integral) or not 0 <= int(run) < n:
         raise ValueError(f"run must be an int with 0 <= run < {n} (runs in the result), "
                          f"got {run!r}")
     return int(run)
@@ -50,7 +50,7 @@ def iv_color(j: int) -> str:
     return IV_COLORS[j % len(IV_COLORS)]
 
 
-def true_fault(result: DiagnosisResult, run: int = 0) -> dict:
+def true_fault(result: DiagnosisResult, run: int = 0) -> dict[str, Any]:
     """The true (simulated) fault of run ``run``, as used for the dotted reference lines.
 
     Parameters
@@ -119,6 +119,12 @@ def save(fig: Figure, path: str | PathLike) -> None:
     fig.savefig(path, dpi=120, bbox_inches="tight")
     import matplotlib.pyplot as plt   # only to release a pyplot-managed figure
     plt.close(fig)
+
+
+def set_data(fig: Figure, data: dict[str, Any]) -> Figure:
+    """Attach ``data``, the key numbers a figure draws, as ``fig.fdi_data``; return ``fig``."""
+    fig.fdi_data = data  # type: ignore[attr-defined]  # our attribute on matplotlib's Figure
+    return fig
 
 
 def maybe_save(fig: Figure, path: str | PathLike | None) -> Figure:

@@ -17,7 +17,7 @@ from os import PathLike
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figbase import maybe_save
+from .figbase import maybe_save, set_data
 
 __all__ = ["EcdfPanel", "ecdf", "fig_ecdfs"]
 
@@ -152,5 +152,5 @@ def fig_ecdfs(panels: Sequence[EcdfPanel], *, ncols: int = 2, title: str | None 
         ax.set_axis_off()
     if title:
         fig.suptitle(title)
-    fig.fdi_data = dict(panels=data)
+    set_data(fig, dict(panels=data))
     return maybe_save(fig, path)

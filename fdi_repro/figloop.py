@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import FancyBboxPatch
 from matplotlib.ticker import NullFormatter
 
-from .figbase import maybe_save
+from .figbase import maybe_save, set_data
 
 __all__ = ["fig1_block_diagram", "fig_loop_delay"]
 
@@ -136,8 +136,8 @@ def fig1_block_diagram(path: str | PathLike | None = None) -> Figure:
     _arrow(ax, (xin, yt - 0.25), (pi[0] + pi[2], yt - 0.25))
     ax.plot([xin], [yb], "ko", ms=3.5, zorder=5)
     # the u(k) fed to the supervision is not needed by the ARX(r -> y) model; r and y are.
-    fig.fdi_data = {"blocks": ["Digital computer", "PI controller", "Supervision", "D/A",
-                               "z^-d", "A", "P", "S", "A/D"]}
+    set_data(fig, {"blocks": ["Digital computer", "PI controller", "Supervision", "D/A",
+                              "z^-d", "A", "P", "S", "A/D"]})
     return maybe_save(fig, path)
 
 
@@ -220,5 +220,5 @@ def fig_loop_delay(rows: Sequence[Any], *, chosen: int | None = 5,
                         textcoords="offset points", ha="left", va="top", fontsize=8,
                         color="0.35")
     fig.suptitle("Loop delay: relay tuning and stability of the paper's loop")
-    fig.fdi_data = dict(data)
+    set_data(fig, dict(data))
     return maybe_save(fig, path)

@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from .diagnosis import DiagnosisResult
 from .figbase import (FAULT_LINE, TRUE_STYLE, arm_step, check_result, check_run,
-                      first_detection, iv_color, maybe_save, true_fault)
+                      first_detection, iv_color, maybe_save, set_data, true_fault)
 
 __all__ = ["fig_signals", "fig2", "fig3"]
 
@@ -211,10 +211,10 @@ def fig_signals(result: DiagnosisResult, run: int = 0, title: str | None = None,
             f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']} at {tf['time']:g} s"
         title = f"Diagnosis signals, run {run} ({what}, seed {rec.seeds[run]})"
     fig.suptitle(title)
-    fig.fdi_data = dict(run=run, limit=limit, fault=tf, detection_time=det,
-                        detection_delay=None if det is None or tf["time"] is None
-                        else det - tf["time"], panels=labels,
-                        isolation_shown_from=float(t[k_iso]) if k_iso < len(t) else None)
+    set_data(fig, dict(run=run, limit=limit, fault=tf, detection_time=det,
+                       detection_delay=None if det is None or tf["time"] is None
+                       else det - tf["time"], panels=labels,
+                       isolation_shown_from=float(t[k_iso]) if k_iso < len(t) else None))
     return maybe_save(fig, path)
 
 

@@ -26,7 +26,7 @@ from matplotlib.patches import Ellipse
 
 from .detection import window_centroids
 from .diagnosis import DiagnosisResult
-from .figbase import arm_step, check_result, check_run, iv_color, maybe_save, true_fault
+from .figbase import arm_step, check_result, check_run, iv_color, maybe_save, set_data, true_fault
 from .isolation import direct_angles
 
 __all__ = ["fig4_scores", "fig5_influence"]
@@ -53,7 +53,8 @@ def fig4_scores(result: DiagnosisResult, run: int = 0, ax: Axes | None = None, *
     run : int
         Run to draw, ``0 <= run < result.n_runs``.
     ax : matplotlib.axes.Axes, optional
-        Draw into this axes (its figure is returned); default a new 7 x 5.5 in figure.
+        Draw into this axes (its figure is returned: for an axes of a subfigure, the figure
+        that holds the subfigure); default a new 7 x 5.5 in figure.
     path : str or path-like, optional
         If given, also save the figure there.
 
@@ -78,7 +79,10 @@ def fig4_scores(result: DiagnosisResult, run: int = 0, ax: Axes | None = None, *
         fig = Figure(figsize=(7, 5.5), layout="constrained")
         ax = fig.add_subplot()
     elif isinstance(ax, Axes):
-        fig = ax.figure
+        root = ax.get_figure(root=True)   # an axes of a SubFigure: the figure that is saved
+        if root is None:
+            raise ValueError("ax must belong to a figure")
+        fig = root
     else:
         raise ValueError(f"ax must be a matplotlib Axes or None, got {type(ax).__name__}")
     if pca.n_components < 2:
@@ -133,9 +137,9 @@ def fig4_scores(result: DiagnosisResult, run: int = 0, ax: Axes | None = None, *
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
               markerscale=1.5)
     ax.grid(True, lw=0.3, alpha=0.5)
-    fig.fdi_data = dict(run=run, limit=limit, lambdas=tuple(lam.tolist()),
-                        semi_axes=(float(a1), float(a2)), centroids=cxy.copy(),
-                        centroid_steps=kc)
+    set_data(fig, dict(run=run, limit=limit, lambdas=tuple(lam.tolist()),
+                       semi_axes=(float(a1), float(a2)), centroids=cxy.copy(),
+                       centroid_steps=kc))
     return maybe_save(fig, path)
 
 
@@ -167,8 +171,8 @@ def _fig4_one_component(result: DiagnosisResult, run: int, fig: Figure, ax: Axes
     ax.set_title(f"Evolution of the PCA score, run {run} (one component retained)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
     ax.grid(True, lw=0.3, alpha=0.5)
-    fig.fdi_data = dict(run=run, limit=limit, lambdas=(lam1,), semi_axes=(half,),
-                        centroids=cent[kc, :1].copy(), centroid_steps=kc)
+    set_data(fig, dict(run=run, limit=limit, lambdas=(lam1,), semi_axes=(half,),
+                       centroids=cent[kc, :1].copy(), centroid_steps=kc))
     return fig
 
 
@@ -328,8 +332,8 @@ def fig5_influence(result: DiagnosisResult, run: int = 0, plane: Sequence[str] =
     what = "nominal run" if tf["time"] is None else \
         f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']}"
     ax.set_title(f"Influence vectors and feature deviation, run {run} ({what})")
-    fig.fdi_data = dict(run=run, plane=plane, theta_nom=o.copy(), theta=dend.copy(),
-                        dth=(dend - o), dth_full=dth_full, iv_scale=float(scale),
-                        iv_ends=iv_ends, angle_full_deg=a_full, angle_plane_deg=a_plane,
-                        angle_iv1_iv2_deg=a_iv, at=at_used)
+    set_data(fig, dict(run=run, plane=plane, theta_nom=o.copy(), theta=dend.copy(),
+                       dth=(dend - o), dth_full=dth_full, iv_scale=float(scale),
+                       iv_ends=iv_ends, angle_full_deg=a_full, angle_plane_deg=a_plane,
+                       angle_iv1_iv2_deg=a_iv, at=at_used))
     return maybe_save(fig, path)
