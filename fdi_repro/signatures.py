@@ -32,9 +32,10 @@ refinement.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
 from ._validate import as_finite_array, check_int, check_positive
@@ -77,6 +78,8 @@ class FaultFamily:
     first: np.ndarray
     theta_ref: np.ndarray
     validation: float = 0.0
+    _sd: CubicSpline = field(init=False, repr=False)     # delta(gamma), set by __post_init__
+    _sw: CubicSpline = field(init=False, repr=False)     # first(gamma)
 
     def __post_init__(self) -> None:
         f = as_finite_array(self.factors, "factors", ndim=1)
@@ -99,7 +102,7 @@ class FaultFamily:
     def bounds(self) -> tuple[float, float]:
         return float(self.factors[0]), float(self.factors[-1])
 
-    def at(self, gamma) -> tuple[np.ndarray, np.ndarray]:
+    def at(self, gamma: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``delta(gamma)`` (n, m) and ``first(gamma)`` (n, nf', m) by cubic interpolation."""
         g = np.atleast_1d(as_finite_array(gamma, "gamma"))
         lo, hi = self.bounds
@@ -109,7 +112,8 @@ class FaultFamily:
         g = np.clip(g, lo, hi)
         return self._sd(g), self._sw(g)
 
-    def hypotheses(self, theta0, gamma) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def hypotheses(self, theta0: ArrayLike, gamma: ArrayLike
+                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Kernel arrays ``(F, D, W)`` of sizes ``gamma`` around the nominal model ``theta0``."""
         th0 = as_finite_array(theta0, "theta0", ndim=1)
         if th0.shape != (self.order.n_params,):
@@ -118,7 +122,8 @@ class FaultFamily:
         F = th0[None, :self.order.na] + D[:, :self.order.na]
         return (np.ascontiguousarray(F), np.ascontiguousarray(D), np.ascontiguousarray(W))
 
-    def _hypothesis(self, theta0: np.ndarray, g: float):
+    def _hypothesis(self, theta0: NDArray[np.float64], g: float
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`hypotheses` of one size inside the grid, without the checks (hot path).
 
         Evaluates the spline pieces directly (``CubicSpline.c``), the same polynomials.
@@ -215,7 +220,8 @@ def learn_family(loop: LoopConfig = LoopConfig(), parameter: str = "R",
                        theta_ref=theta_ref, validation=err / scale if scale > 0 else 0.0)
 
 
-def _check_record_arrays(r0, phi, order: ARXOrder) -> tuple[np.ndarray, np.ndarray]:
+def _check_record_arrays(r0: ArrayLike, phi: ArrayLike,
+                         order: ARXOrder) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     r0 = np.ascontiguousarray(as_finite_array(r0, "r0", ndim=1))
     phi = np.ascontiguousarray(as_finite_array(phi, "phi", ndim=2))
     if phi.shape != (r0.size, order.n_params):
@@ -223,7 +229,8 @@ def _check_record_arrays(r0, phi, order: ARXOrder) -> tuple[np.ndarray, np.ndarr
     return r0, phi
 
 
-def switched_response(phi, t0: int, k_end: int, family: FaultFamily, theta0, gamma) -> np.ndarray:
+def switched_response(phi: ArrayLike, t0: int, k_end: int, family: FaultFamily,
+                      theta0: ArrayLike, gamma: ArrayLike) -> NDArray[np.float64]:
     """Noise-free switched response ``Delta(k)``, ``k = t0 .. k_end``, of sizes ``gamma``.
 
     Returns
@@ -270,8 +277,11 @@ class SwitchedFit:
     index: int = 0
 
 
-def fit_switched(r0, phi, span: tuple[int, int], t0_candidates, family: FaultFamily, theta0,
-                 grid, hypotheses=None, check: bool = True) -> SwitchedFit:
+def fit_switched(r0: ArrayLike, phi: ArrayLike, span: tuple[int, int], t0_candidates: ArrayLike,
+                 family: FaultFamily, theta0: ArrayLike, grid: ArrayLike,
+                 hypotheses: tuple[NDArray[np.float64], NDArray[np.float64],
+                                   NDArray[np.float64]] | None = None,
+                 check: bool = True) -> SwitchedFit:
     """Fit ``(gamma, t0)`` of a :class:`FaultFamily` to the OE residual over ``span``.
 
     The residual sum of squares is evaluated on the ``grid`` of sizes for every candidate
@@ -303,8 +313,8 @@ def fit_switched(r0, phi, span: tuple[int, int], t0_candidates, family: FaultFam
     if check:
         if not isinstance(family, FaultFamily):
             raise ValueError("family must be a FaultFamily")
-        r0, phi = _check_record_arrays(r0, phi, family.order)
-        K = r0.size
+        res, reg = _check_record_arrays(r0, phi, family.order)
+        K = res.size
         s, k_end = (check_int(v, "span", minimum=0) for v in span)
         if not s < k_end < K:
             raise ValueError(f"span must satisfy 0 <= s < k_end < K = {K}, got {span!r}")
@@ -313,19 +323,21 @@ def fit_switched(r0, phi, span: tuple[int, int], t0_candidates, family: FaultFam
             raise ValueError("t0_candidates must be a non-empty 1-D array of ints")
         if np.any(t0s < s) or np.any(t0s >= k_end):
             raise ValueError(f"t0_candidates must lie in [{s}, {k_end}), got {t0s!r}")
-        grid = as_finite_array(grid, "grid", ndim=1)
-        if grid.size < 3 or np.any(np.diff(grid) <= 0):
+        sizes = as_finite_array(grid, "grid", ndim=1)
+        if sizes.size < 3 or np.any(np.diff(sizes) <= 0):
             raise ValueError("grid must hold >= 3 strictly increasing sizes")
-    else:
+    else:   # checked by the caller: contiguous float arrays, which asarray passes through
+        res, reg = np.asarray(r0, dtype=float), np.asarray(phi, dtype=float)
+        sizes = np.asarray(grid, dtype=float)
         s, k_end = int(span[0]), int(span[1])
         t0s = np.asarray(t0_candidates)
     t0s = np.ascontiguousarray(t0s.astype(np.int64))
-    F, D, W = family.hypotheses(theta0, grid) if hypotheses is None else hypotheses
-    rss = switched_rss_kernel(r0, phi, s, k_end, t0s, F, D, W)
+    F, D, W = family.hypotheses(theta0, sizes) if hypotheses is None else hypotheses
+    rss = switched_rss_kernel(res, reg, s, k_end, t0s, F, D, W)
     g, c = np.unravel_index(int(np.argmin(rss)), rss.shape)
-    best_gamma, best = float(grid[g]), float(rss[g, c])
-    if 0 < g < grid.size - 1:
-        x = grid[g - 1:g + 2]
+    best_gamma, best = float(sizes[g]), float(rss[g, c])
+    if 0 < g < sizes.size - 1:
+        x = sizes[g - 1:g + 2]
         y = rss[g - 1:g + 2, c]
         den = (x[0] - x[1]) * (x[0] - x[2]) * (x[1] - x[2])
         A = (x[2] * (y[1] - y[0]) + x[1] * (y[0] - y[2]) + x[0] * (y[2] - y[1])) / den
@@ -334,11 +346,11 @@ def fit_switched(r0, phi, span: tuple[int, int], t0_candidates, family: FaultFam
             v = float(np.clip(-B / (2 * A), x[0], x[2]))
             Fv, Dv, Wv = (family._hypothesis(np.asarray(theta0, dtype=float), v) if not check
                           else family.hypotheses(theta0, [v]))
-            rv = float(switched_rss_kernel(r0, phi, s, k_end, t0s[c:c + 1], Fv, Dv, Wv)[0, 0])
+            rv = float(switched_rss_kernel(res, reg, s, k_end, t0s[c:c + 1], Fv, Dv, Wv)[0, 0])
             if rv < best:
                 best_gamma, best = v, rv
     return SwitchedFit(gamma=best_gamma, t0=int(t0s[c]), rss=best,
-                       rss_nominal=float(np.sum(r0[s:k_end + 1] ** 2)), n=int(k_end - s + 1),
+                       rss_nominal=float(np.sum(res[s:k_end + 1] ** 2)), n=int(k_end - s + 1),
                        index=int(g))
 
 
