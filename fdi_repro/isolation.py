@@ -268,7 +268,8 @@ class InfluenceMatrix:
         if len({c.shape for c in cols}) != 1:
             raise ValueError("columns must all have the same length m, got "
                              f"{[c.shape[0] for c in cols]}")
-        return cls(np.stack(cols, axis=1), tuple(columns), theta_nom)
+        nom = None if theta_nom is None else as_finite_array(theta_nom, "theta_nom", ndim=1)
+        return cls(np.stack(cols, axis=1), tuple(columns), nom)
 
     # ------------------------------------------------------------------ shape
     @property

@@ -47,9 +47,11 @@ def to_jsonable(obj: Any) -> Any:
     return repr(obj)            # e.g. a user's threshold callable or plant object
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[IO[str]], None],
+def atomic_write(path: str | os.PathLike, write: Callable[[IO[str]], object],
                  newline: str | None = None) -> Path:
     """Call ``write(fh)`` on a temporary text file beside ``path``, then rename it to ``path``.
+
+    What ``write`` returns is not used.
 
     The temporary file is removed if ``write`` raises; ``path`` is untouched in that case.
     """

@@ -197,7 +197,8 @@ def plant_zoh(plant: Plant, Ts: float) -> tuple[np.ndarray, np.ndarray]:
     once: a Monte Carlo of thousands of runs of the same faults needs a handful of them.
     """
     try:
-        return _cached_zoh(plant, float(Ts))
+        # a Plant need not be hashable (mypy: "expected Hashable"): TypeError is handled below
+        return _cached_zoh(plant, float(Ts))  # type: ignore[arg-type]
     except TypeError:  # an unhashable user plant: no memo
         A, B, _ = plant.state_space()
         return zoh(np.asarray(A, dtype=float), np.asarray(B, dtype=float), Ts)
