@@ -22,6 +22,8 @@ end of the run).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from . import metrics as M
@@ -42,7 +44,7 @@ TARGETS = {
 }
 
 
-def fraction(k: int, n: int) -> dict:
+def fraction(k: int, n: int) -> dict[str, Any]:
     """``{"value", "k", "n", "low", "high"}`` of a fraction with its 95 % Wilson interval."""
     lo, hi = M.wilson_interval(int(k), int(n))
     return {"value": (k / n) if n else float("nan"), "k": int(k), "n": int(n), "low": lo,
@@ -50,7 +52,7 @@ def fraction(k: int, n: int) -> dict:
 
 
 def evaluate_scenario(result: SchemeResult, parameter: str | None, factor: float,
-                      fault_step: int, arm_step: int, horizon_s: float = 120.0) -> dict:
+                      fault_step: int, arm_step: int, horizon_s: float = 120.0) -> dict[str, Any]:
     """Target measures of one scenario (all runs of ``result`` share the scenario).
 
     The per-run numbers are those of :func:`fdi_repro.metrics.run_metrics` (the definitions

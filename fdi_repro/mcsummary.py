@@ -127,7 +127,7 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
         v = var.name
         sel = T["variant"] == v
         isolates = var.isolates
-        vs = {"description": var.description, "scenarios": {}, "confusion": {}}
+        vs: dict[str, Any] = {"description": var.description, "scenarios": {}, "confusion": {}}
         nom = sel & (T["scenario"] == "nominal")
         for key, mask in (("nominal_runs", nom), ("all_runs_before_fault", sel)):
             if mask.any():
@@ -140,7 +140,7 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
                 vs.setdefault("false_alarms", {})[key] = fa
         for s in plan.scenarios:
             m = sel & (T["scenario"] == s.name)
-            d = {"n_runs": int(m.sum()), "label": s.label}
+            d: dict[str, Any] = {"n_runs": int(m.sum()), "label": s.label}
             fa = M.false_alarm_rate(T["false_alarms"][m], T["monitored_nominal_s"][m])
             d["false_alarms_per_hour"] = fa["per_hour"]
             d["fraction_runs_with_false_alarm"] = fa["fraction_runs"]

@@ -64,23 +64,27 @@ import multiprocessing
 import os
 import pickle
 import tempfile
+import time
+from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-import time
 from dataclasses import dataclass, replace
+from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from . import metrics as M
 from ._validate import check_int, check_positive
 from .detection import latch
-from .diagnosis import (DiagnosisConfig, NominalModel, isolation_signals, online_arx, threshold,
-                        train_nominal)
+from .diagnosis import (DiagnosisConfig, NominalModel, OnlineResult, isolation_signals,
+                        online_arx, threshold, train_nominal)
 from .experiments import DEFAULT_SEED, Setup, setup
 from .isolation import InfluenceMatrix
 from .pca import q_limit_window
-from .scenarios import (DEFAULT_SCENARIOS, FAULT_TIME, Scenario, check_scenarios, parse_scenario,
-                        run_seed)
+from .rls import ForgettingSchedule
+from .scenarios import (DEFAULT_SCENARIOS, FAULT_TIME, Scenario, ScenarioSpec, check_scenarios,
+                        parse_scenario, run_seed)
 from .arming import settled_arm
 from .signalpca import SignalPCADetector, signal_pca_detector
 from .structured import StructuredModel, fit_structured, run_structured
@@ -114,11 +118,11 @@ class MonteCarloPlan:
         The paper's set-up (nominal model, influence study, central matrix).
     scenarios : tuple of Scenario
     variants : tuple of Variant
-    limits : dict
+    limits : dict of str -> float
         T² limit of each variant's detector (name -> limit).
     q_limit : float
         Limit of the Q statistic of the window mean (:func:`fdi_repro.pca.q_limit_window`).
-    imx : dict
+    imx : dict of str -> InfluenceMatrix
         Influence matrices by kind (``"central"``, ``"secant"``), ``theta_nom`` of the paper's
         nominal model.
     constant : NominalModel or None
@@ -143,11 +147,11 @@ class MonteCarloPlan:
     """
 
     setup: Setup
-    scenarios: tuple
-    variants: tuple
-    limits: dict
+    scenarios: tuple[Scenario, ...]
+    variants: tuple[Variant, ...]
+    limits: dict[str, float]
     q_limit: float
-    imx: dict
+    imx: dict[str, InfluenceMatrix]
     constant: NominalModel | None
     constant_cfg: DiagnosisConfig
     signal: SignalPCADetector | None
@@ -157,7 +161,7 @@ class MonteCarloPlan:
     fault_time: float = FAULT_TIME
     settled_fraction: float = 0.5
     settled_latest: float = 160.0
-    horizons: tuple = (1.0, 30.0, 120.0)
+    horizons: tuple[float, ...] = (1.0, 30.0, 120.0)
     tail: float = 30.0
 
     @property
@@ -190,17 +194,17 @@ class MonteCarloPlan:
         return min(self.fault_step, self.K - self.ntail)
 
     @property
-    def names(self) -> tuple:
+    def names(self) -> tuple[str, ...]:
         return self.setup.imx.names
 
     @property
-    def variant_names(self) -> tuple:
+    def variant_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.variants)
 
-    def describe(self) -> dict:
+    def describe(self) -> dict[str, Any]:
         """JSON-able description of the off-line part."""
         nom = self.setup.nominal
-        d = {"eigenvalues": nom.pca.eigenvalues.tolist(), "n_components": nom.pca.n_components,
+        d: dict[str, Any] = {"eigenvalues": nom.pca.eigenvalues.tolist(), "n_components": nom.pca.n_components,
              "n_training_samples": int(nom.samples.shape[0]),
              "t2_limits": {k: float(v) for k, v in self.limits.items()},
              "q_limit": float(self.q_limit), "influence_names": list(self.names),
@@ -213,7 +217,9 @@ class MonteCarloPlan:
              "roc_window_s": self.roc_window, "horizons_s": list(self.horizons),
              "tail_s": self.tail}
         if self.constant is not None:
-            d["constant_forgetting"] = {"lambda": float(self.constant_cfg.forgetting),
+            lam = self.constant_cfg.forgetting       # a float (build_plan); None for a schedule
+            d["constant_forgetting"] = {"lambda": None if isinstance(lam, ForgettingSchedule)
+                                        else float(lam),
                                         "eigenvalues": self.constant.pca.eigenvalues.tolist(),
                                         "limit": float(self.constant.limit)}
         if self.signal is not None:
@@ -224,15 +230,16 @@ class MonteCarloPlan:
         return d
 
 
-def build_plan(scenarios=DEFAULT_SCENARIOS, variants=DEFAULT_VARIANTS, s: Setup | None = None,
-               roc: bool = True, roc_window: float = 120.0, signal_lags: int = 2,
-               fault_time: float = FAULT_TIME) -> MonteCarloPlan:
+def build_plan(scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
+               variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
+               s: Setup | None = None, roc: bool = True, roc_window: float = 120.0,
+               signal_lags: int = 2, fault_time: float = FAULT_TIME) -> MonteCarloPlan:
     """Build the off-line part once: one :func:`~fdi_repro.experiments.setup` and its derivatives.
 
     Parameters
     ----------
-    scenarios : sequence
-        Scenario specs (:func:`fdi_repro.scenarios.parse_scenario`).
+    scenarios : sequence of scenario specs
+        Scenario specs (:func:`fdi_repro.scenarios.parse_scenario`), or one name.
     variants : sequence of str or Variant
         Names from :data:`fdi_repro.variants.VARIANTS`, or new :class:`Variant` objects.
     s : Setup, optional
@@ -309,7 +316,8 @@ def _scores(x: np.ndarray, arm: int, kf: np.ndarray, window: int,
             M.interval_max(x, fault_step, fault_step + window))
 
 
-def run_chunk(plan: MonteCarloPlan, scenario_index, run_index, seed: int) -> dict:
+def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayLike,
+              seed: int) -> dict[str, Any]:
     """Simulate and diagnose one chunk of runs by every variant of ``plan``.
 
     Parameters
@@ -342,9 +350,10 @@ def run_chunk(plan: MonteCarloPlan, scenario_index, run_index, seed: int) -> dic
     true_delta = np.array([sc.delta for sc in scen])
     true_code = np.where(true_col >= 0, (true_col + 1) * np.sign(true_delta), 0).astype(np.int64)
     W = int(round(plan.roc_window / Ts))
-    out: dict = {"seed": np.asarray(seeds, dtype=np.int64), "variants": {}, "roc": {}}
+    out: dict[str, Any] = {"seed": np.asarray(seeds, dtype=np.int64), "variants": {}, "roc": {}}
 
-    def columns(onset, fd, iso):
+    def columns(onset: NDArray[np.bool_], fd: NDArray[np.bool_],
+                iso: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> dict[str, np.ndarray]:
         fi, fm, an = iso if iso is not None else (None, None, None)
         return M.run_metrics(onset, fd, kf, arm, Ts, names, true_code, true_delta, fi=fi,
                              fi_from=kk, fm_tail=fm, an_tail=an, horizons=plan.horizons)
@@ -355,10 +364,11 @@ def run_chunk(plan: MonteCarloPlan, scenario_index, run_index, seed: int) -> dic
     settled = list(dict.fromkeys(v.loop_key for v in vff if v.feedback and v.arming == "settled"))
     need_open = plan.roc or any(not v.feedback for v in vff) or bool(settled)
     rep = {k: next(v for v in vff if v.loop_key == k) for k in fixed + settled}
-    loops: dict = {}
+    loops: dict[tuple[str | bool, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     pca = plan.setup.nominal.pca
 
-    def stacked(keys, arm_at, open_row):
+    def stacked(keys: list[tuple[str | bool, ...]], arm_at: int | NDArray[np.int64],
+                open_row: bool) -> OnlineResult:
         lims = [plan.limits[rep[k].name] for k in keys] + ([np.inf] if open_row else [])
         qlims = [plan.q_limit if k[1] else np.inf for k in keys] + ([np.inf] if open_row else [])
         qon = [bool(k[1]) for k in keys] + ([True] if open_row else [])
@@ -394,7 +404,7 @@ def run_chunk(plan: MonteCarloPlan, scenario_index, run_index, seed: int) -> dic
             arm_runs = settled_arm(cdo, plan.setup.nominal.limit, cfg.window, arm,
                                    max(latest, arm), plan.settled_fraction)
             stacked(settled, arm_runs, False)
-    isolated: dict = {}
+    isolated: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     for v in vff:
         key = v.loop_key if v.feedback else ("open", v.name)
         th, fdv, onv = loops[key]
@@ -469,8 +479,10 @@ def _dump_plan(plan: MonteCarloPlan, directory: str) -> str:
     return path
 
 
-def _chunk_task(task):
+def _chunk_task(task: tuple[np.ndarray, np.ndarray, int]) -> dict[str, Any]:
     si, ri, seed = task
+    if _WORKER_PLAN is None:
+        raise RuntimeError("the Monte Carlo worker has no plan (its initializer did not run)")
     return run_chunk(_WORKER_PLAN, si, ri, seed)
 
 
@@ -487,7 +499,7 @@ class MonteCarloResult:
     table : dict of str -> ndarray
         One entry per run x variant (columns :data:`COLUMNS` plus ``magnitude_<name>`` and
         ``angle_<name>`` per influence vector), ordered by variant, scenario, run.
-    roc : dict
+    roc : dict of str -> dict of str -> ndarray
         ``method -> {"nominal_region", "after_fault", "fault_window"}`` scores, each (S*N,),
         ordered by scenario and run; ``roc_scenario`` gives each entry's scenario name.
     roc_scenario : ndarray of str
@@ -507,8 +519,8 @@ class MonteCarloResult:
     plan: MonteCarloPlan
     n_runs: int
     seed: int
-    table: dict
-    roc: dict
+    table: dict[str, np.ndarray]
+    roc: dict[str, dict[str, np.ndarray]]
     roc_scenario: np.ndarray
     elapsed_s: float
     workers: int
@@ -523,28 +535,37 @@ class MonteCarloResult:
             m &= self.table["scenario"] == scenario
         return m
 
-    def column(self, name: str, variant: str | None = None, scenario: str | None = None):
+    def column(self, name: str, variant: str | None = None,
+               scenario: str | None = None) -> np.ndarray:
         """Values of column ``name`` for the selected rows."""
         if name not in self.table:
             raise ValueError(f"name must be a column of the table, got {name!r}")
         return self.table[name][self.rows(variant, scenario)]
 
 
-def _progress(total: int, enabled: bool):
+class _Bar(Protocol):
+    def update(self, n: int) -> object: ...
+
+    def close(self) -> None: ...
+
+
+def _progress(total: int, enabled: bool) -> _Bar:
     """A tqdm bar over runs (renders in terminals and notebooks), or a no-op."""
     if not enabled:
         class _Null:
-            def update(self, n):
+            def update(self, n: int) -> None:
                 pass
 
-            def close(self):
+            def close(self) -> None:
                 pass
         return _Null()
     from tqdm.auto import tqdm
     return tqdm(total=total, unit="run", desc="montecarlo", smoothing=0.1)
 
 
-def run_montecarlo(n_runs: int, scenarios=DEFAULT_SCENARIOS, variants=DEFAULT_VARIANTS,
+def run_montecarlo(n_runs: int,
+                   scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
+                   variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
                    seed: int = DEFAULT_SEED, workers: int = 1, chunk_size: int = 500,
                    plan: MonteCarloPlan | None = None, progress: bool = False,
                    roc: bool = True, roc_window: float = 120.0) -> MonteCarloResult:
@@ -613,7 +634,8 @@ def run_montecarlo(n_runs: int, scenarios=DEFAULT_SCENARIOS, variants=DEFAULT_VA
             ctx = multiprocessing.get_context("spawn")
             import numba
             procs = min(workers, len(tasks))
-            threads = max(1, numba.config.NUMBA_NUM_THREADS // procs)
+            # the config attribute is set from the environment when numba is imported
+            threads = max(1, numba.config.NUMBA_NUM_THREADS // procs)  # type: ignore[attr-defined]
             # A worker that dies (e.g. a script without the main guard that spawn needs) must
             # raise, not hang: an executor (multiprocessing.Pool waits forever), and the plan
             # goes by file (CPython writes a spawned child's start-up data to a pipe while it

@@ -40,6 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 from scipy.signal import lfilter, lfilter_zi
 
@@ -61,7 +62,7 @@ def _polys(theta: np.ndarray, order: ARXOrder) -> tuple[np.ndarray, np.ndarray]:
     return b, a
 
 
-def _check_theta(theta, order: ARXOrder) -> np.ndarray:
+def _check_theta(theta: ArrayLike, order: ARXOrder) -> NDArray[np.float64]:
     if not isinstance(order, ARXOrder):
         raise ValueError(f"order must be an ARXOrder, got {type(order).__name__}")
     th = as_finite_array(theta, "theta", ndim=1)
@@ -70,7 +71,8 @@ def _check_theta(theta, order: ARXOrder) -> np.ndarray:
     return th
 
 
-def oe_filter(b, a, x, x0=None) -> np.ndarray:
+def oe_filter(b: ArrayLike, a: ArrayLike, x: ArrayLike,
+              x0: ArrayLike | None = None) -> NDArray[np.float64]:
     """Filter ``x`` (..., K) by ``b / a`` along time, starting at a steady state.
 
     The filter state is initialised as if the input had been constant at ``x0`` forever
@@ -85,7 +87,7 @@ def oe_filter(b, a, x, x0=None) -> np.ndarray:
     a = np.atleast_1d(np.asarray(a, dtype=float))
     level = x[..., :1] if x0 is None else as_finite_array(x0, "x0")[..., None]
     if level.shape != x.shape[:-1] + (1,):
-        raise ValueError(f"x0 must have shape {x.shape[:-1]}, got {np.shape(x0)}")
+        raise ValueError(f"x0 must have shape {x.shape[:-1]}, got {level.shape[:-1]}")
     n = max(b.size, a.size) - 1
     if n == 0:
         return lfilter(b, a, x, axis=-1)
@@ -93,7 +95,8 @@ def oe_filter(b, a, x, x0=None) -> np.ndarray:
     return lfilter(b, a, x, axis=-1, zi=zi * level)[0]
 
 
-def oe_simulate(theta, u, order: ARXOrder = PLANT_ORDER, y0=None) -> np.ndarray:
+def oe_simulate(theta: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER,
+                y0: ArrayLike | None = None) -> NDArray[np.float64]:
     """Noise-free output ``yhat(k) = q^-nk B/F u(k)`` of an OE model, from steady state.
 
     Parameters
@@ -146,9 +149,9 @@ def _pooled_ls(y: np.ndarray, u: np.ndarray, order: ARXOrder, start: int) -> np.
     return np.linalg.lstsq(Phi, Y, rcond=None)[0]
 
 
-def steiglitz_mcbride(y, u, order: ARXOrder = PLANT_ORDER, start: int | None = None,
-                      max_iter: int = 100, tol: float = 1e-10,
-                      strict: bool = True) -> tuple[np.ndarray, int]:
+def steiglitz_mcbride(y: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER,
+                      start: int | None = None, max_iter: int = 100, tol: float = 1e-10,
+                      strict: bool = True) -> tuple[NDArray[np.float64], int]:
     """OE estimate by the Steiglitz–McBride iteration (prefiltered ARX least squares).
 
     Parameters
@@ -233,11 +236,12 @@ class OEModel:
         object.__setattr__(self, "theta", th)
         check_positive(self.sigma, "sigma")
 
-    def simulate(self, u, y0=None) -> np.ndarray:
+    def simulate(self, u: ArrayLike, y0: ArrayLike | None = None) -> NDArray[np.float64]:
         """``yhat0`` (..., K) driven by ``u`` from steady state (:func:`oe_simulate`)."""
         return oe_simulate(self.theta, u, self.order, y0)
 
-    def residual(self, y, u) -> tuple[np.ndarray, np.ndarray]:
+    def residual(self, y: ArrayLike,
+                 u: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Simulation residual ``r0 = y - yhat0`` and ``yhat0``, both (..., K).
 
         ``yhat0`` starts from the steady state at the level of ``y[..., 0]``.
@@ -250,18 +254,18 @@ class OEModel:
             raise ValueError(f"y and u must have the same shape, got {y.shape} and {yhat.shape}")
         return y - yhat, yhat
 
-    def regressors(self, yhat, u) -> np.ndarray:
+    def regressors(self, yhat: ArrayLike, u: ArrayLike) -> NDArray[np.float64]:
         """Regressors of the noise-free output, ``[-yhat(k-1) .., u(k-nk) ..]``, (..., K, m)."""
         return regressor_matrix(yhat, u, self.order)
 
 
-def fit_oe(y, u, order: ARXOrder = PLANT_ORDER, skip: int | None = None,
+def fit_oe(y: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER, skip: int | None = None,
            max_iter: int = 100, tol: float = 1e-10) -> OEModel:
     """Identify a nominal :class:`OEModel` from fault-free records.
 
     Steiglitz–McBride (:func:`steiglitz_mcbride`); if it has not converged within
     ``max_iter`` iterations, the simulation error is minimised from its last iterate
-    (prediction-error estimate, see the module docstring).
+    (a prediction-error estimate: Levenberg–Marquardt, :func:`scipy.optimize.least_squares`).
 
     Parameters
     ----------
@@ -281,7 +285,7 @@ def fit_oe(y, u, order: ARXOrder = PLANT_ORDER, skip: int | None = None,
     if y.shape[-1] - k0 < 2 * order.n_params:
         raise ValueError(f"y is too short: {y.shape[-1]} samples with skip = {k0}")
 
-    def sim_error(th):
+    def sim_error(th: NDArray[np.float64]) -> NDArray[np.float64]:
         if not _stable(th, order):
             return np.full(y[..., k0:].size, 1e3 * float(np.std(y)) + 1.0)
         return (y - oe_simulate(th, u, order, y[..., 0]))[..., k0:].ravel()

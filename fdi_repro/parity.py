@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_finite_array, check_positive
 
@@ -71,7 +72,8 @@ class ControllerModel:
             raise ValueError(f"u_min must be < u_max (finite), got {self.u_min!r}, {self.u_max!r}")
 
 
-def _signals(r, y, u):
+def _signals(r: ArrayLike, y: ArrayLike, u: ArrayLike
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     r = as_finite_array(r, "r")
     y = as_finite_array(y, "y")
     u = as_finite_array(u, "u")
@@ -83,14 +85,14 @@ def _signals(r, y, u):
     return r, y, u
 
 
-def _valid(u: np.ndarray, u_min: float, u_max: float) -> np.ndarray:
+def _valid(u: NDArray[np.float64], u_min: float, u_max: float) -> NDArray[np.bool_]:
     inside = (u > u_min) & (u < u_max)
     ok = np.zeros(u.shape, dtype=bool)
     ok[:, 1:] = inside[:, 1:] & inside[:, :-1]
     return ok
 
 
-def fit_controller(r, y, u, u_min: float = 0.0, u_max: float = 1.0,
+def fit_controller(r: ArrayLike, y: ArrayLike, u: ArrayLike, u_min: float = 0.0, u_max: float = 1.0,
                    sigma_floor: float = DEFAULT_SIGMA_FLOOR) -> ControllerModel:
     """Least-squares ``(Kp, ki)`` of the parity relation from fault-free records.
 
@@ -117,7 +119,8 @@ def fit_controller(r, y, u, u_min: float = 0.0, u_max: float = 1.0,
                            sigma=max(float(np.sqrt(np.mean(res ** 2))), sigma_floor))
 
 
-def controller_residual(r, y, u, model: ControllerModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def controller_residual(r: ArrayLike, y: ArrayLike, u: ArrayLike, model: ControllerModel
+                        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
     """Parity residual ``eps_c``, the ``Kp`` signature ``psi`` and the validity mask.
 
     Parameters

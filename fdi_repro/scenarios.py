@@ -12,6 +12,7 @@ so its dither and sensor noise, hence its fault-free stretch, are the same in ev
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -20,8 +21,8 @@ import numpy as np
 from ._validate import check_int, check_positive
 from .simulation import FAULT_PARAMETERS, LoopConfig
 
-__all__ = ["FAULT_TIME", "Scenario", "parse_scenario", "DEFAULT_SCENARIOS", "check_scenarios",
-           "run_seed", "fault_label"]
+__all__ = ["FAULT_TIME", "Scenario", "ScenarioSpec", "parse_scenario", "DEFAULT_SCENARIOS",
+           "check_scenarios", "run_seed", "fault_label"]
 
 #: Fault time of the paper's experiments [s].
 FAULT_TIME = 840.0
@@ -71,8 +72,15 @@ class Scenario:
         return _config(self, base, float(check_positive(fault_time, "fault_time")))
 
 
-def parse_scenario(spec) -> Scenario:
-    """Scenario from ``"nominal"``, ``"R*1.5"`` (``"R×1.5"`` accepted), a tuple or a Scenario.
+#: What :func:`parse_scenario` reads: a Scenario, its name (``"nominal"``, ``"R*1.5"``), or a
+#: tuple ``(parameter, factor)`` or ``(name, parameter, factor)`` (parameter None: no fault).
+ScenarioSpec = Scenario | str | tuple[str | None, float] | tuple[str, str | None, float]
+
+
+def parse_scenario(spec: ScenarioSpec) -> Scenario:
+    """Scenario from ``"nominal"``, ``"R*1.5"`` (``"R×1.5"`` accepted), a tuple
+    ``(parameter, factor)`` or ``(name, parameter, factor)`` (the name is not used: it is
+    rebuilt from the others), or a Scenario.
 
     Raises
     ------
@@ -97,18 +105,19 @@ def parse_scenario(spec) -> Scenario:
     if s.count("*") != 1:
         raise ValueError(f"scenarios: unknown scenario {spec!r}; use 'nominal' or "
                          f"'<parameter>*<factor>' with a parameter in {FAULT_PARAMETERS}")
-    par, fac = s.split("*")
-    par = par.strip()
-    if par not in FAULT_PARAMETERS:
-        raise ValueError(f"scenarios: unknown parameter {par!r} in {spec!r}; "
+    name, factor = s.split("*")
+    name = name.strip()
+    if name not in FAULT_PARAMETERS:
+        raise ValueError(f"scenarios: unknown parameter {name!r} in {spec!r}; "
                          f"choose from {FAULT_PARAMETERS}")
     try:
-        f = float(fac)
+        f = float(factor)
     except ValueError:
-        raise ValueError(f"scenarios: bad factor {fac!r} in {spec!r}") from None
+        raise ValueError(f"scenarios: bad factor {factor!r} in {spec!r}") from None
     if not (math.isfinite(f) and f > 0 and f != 1.0):
-        raise ValueError(f"scenarios: factor must be finite, > 0 and != 1, got {fac!r} in {spec!r}")
-    return Scenario(f"{par}*{f:g}", par, f)
+        raise ValueError(f"scenarios: factor must be finite, > 0 and != 1, got {factor!r} in "
+                         f"{spec!r}")
+    return Scenario(f"{name}*{f:g}", name, f)
 
 
 #: The default scenario set: no fault; R and Kp at six sizes; J and the sensor gain, two faults
@@ -119,9 +128,9 @@ DEFAULT_SCENARIOS = tuple(
     + [parse_scenario("J*1.5"), parse_scenario("sensor_gain*0.9")])
 
 
-def check_scenarios(scenarios) -> tuple[Scenario, ...]:
-    """Scenarios from specs (:func:`parse_scenario`), unique by name; ValueError naming
-    ``scenarios`` otherwise."""
+def check_scenarios(scenarios: str | Scenario | Iterable[ScenarioSpec]) -> tuple[Scenario, ...]:
+    """Scenarios from specs (:func:`parse_scenario`): one name or Scenario, or a sequence of
+    specs, unique by name; ValueError naming ``scenarios`` otherwise."""
     if isinstance(scenarios, (str, Scenario)):
         scenarios = [scenarios]
     out = tuple(parse_scenario(s) for s in scenarios)

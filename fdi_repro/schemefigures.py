@@ -9,7 +9,9 @@ their common threshold, and the estimated fault magnitude.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from os import PathLike
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -22,7 +24,8 @@ from .simulation import SimRecord
 __all__ = ["fig_structured"]
 
 
-def fig_structured(record: SimRecord, result: SchemeResult, signals: dict, run: int = 0,
+def fig_structured(record: SimRecord, result: SchemeResult, signals: Mapping[str, Any],
+                   run: int = 0,
                    title: str | None = None, path: str | PathLike | None = None,
                    window: tuple[float, float] | None = None) -> Figure:
     """Signals of one run diagnosed by the structured scheme.
@@ -33,7 +36,7 @@ def fig_structured(record: SimRecord, result: SchemeResult, signals: dict, run: 
         The simulated runs.
     result : SchemeResult
         From :func:`fdi_repro.structured.run_structured` on ``record``.
-    signals : dict
+    signals : dict of str
         From :func:`fdi_repro.structured.structured_signals` on ``record``.
     run : int
         Which run to draw.

@@ -55,7 +55,7 @@ class SchemeResult:
     onset: np.ndarray
     fi: np.ndarray
     magnitude: np.ndarray
-    names: tuple
+    names: tuple[str, ...]
     Ts: float
     cost_s: float
     scheme: str

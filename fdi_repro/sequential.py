@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_finite_array, check_int, check_positive
 from .kernels import cusum_kernel, episodes_kernel
@@ -37,14 +38,14 @@ __all__ = ["variance_llr", "signature_llr", "lorden_threshold", "cusum", "alarm_
            "cusum_delay"]
 
 
-def _as_2d(x, name: str) -> np.ndarray:
+def _as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
     a = as_finite_array(x, name)
     if a.ndim != 2:
         raise ValueError(f"{name} must have shape (N, K), got {a.shape}")
     return np.ascontiguousarray(a)
 
 
-def variance_llr(z, rho: float) -> np.ndarray:
+def variance_llr(z: ArrayLike, rho: float) -> NDArray[np.float64]:
     """Log-likelihood ratio of ``N(0, rho)`` against ``N(0, 1)`` for standardised residuals.
 
     ``s = ((1 - 1/rho) z^2 - ln rho) / 2``; its mean is ``(1 - 1/rho - ln rho) / 2 < 0``
@@ -64,7 +65,9 @@ def variance_llr(z, rho: float) -> np.ndarray:
     return 0.5 * ((1.0 - 1.0 / rho) * z * z - math.log(rho))
 
 
-def signature_llr(eps, psi, delta: float, sigma: float, valid=None) -> tuple[np.ndarray, np.ndarray]:
+def signature_llr(eps: ArrayLike, psi: ArrayLike, delta: float, sigma: float,
+                  valid: ArrayLike | None = None
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Log-likelihood ratios of ``eps = +-delta psi + N(0, sigma^2)`` against ``eps = N(0, sigma^2)``.
 
     ``s_+- = (+-delta psi eps - delta^2 psi^2 / 2) / sigma^2``; 0 where ``valid`` is False.
@@ -105,7 +108,7 @@ def cusum_delay(h: float, kl: float) -> float:
     return check_positive(h, "h") / check_positive(kl, "kl")
 
 
-def cusum(llr, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def cusum(llr: ArrayLike, start: int = 0) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Page's CUSUM of log-likelihood-ratio increments, per run.
 
     Parameters
@@ -126,7 +129,8 @@ def cusum(llr, start: int = 0) -> tuple[np.ndarray, np.ndarray]:
     return cusum_kernel(a, start)
 
 
-def alarm_episodes(stats, thresholds) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def alarm_episodes(stats: ArrayLike, thresholds: ArrayLike
+                   ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int64]]:
     """Alarm episodes of several CUSUM channels (see :func:`fdi_repro.kernels.episodes_kernel`).
 
     Parameters

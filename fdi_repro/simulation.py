@@ -27,8 +27,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
+from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from . import kernels
 from ._validate import check_int, check_positive
@@ -44,6 +46,7 @@ __all__ = [
     "simulate",
     "steady_state",
     "make_generators",
+    "Seed",
 ]
 
 #: Loop parameters that are not plant parameters but may still be faulted.
@@ -51,6 +54,8 @@ LOOP_PARAMETERS = ("Kp", "Ti", "sensor_gain", "actuator_gain")
 #: Every parameter a :class:`Fault` (or an influence vector) may target in the paper's loop
 #: (another plant brings its own ``parameter_names``, see :attr:`LoopConfig.fault_parameters`).
 FAULT_PARAMETERS = MOTOR_PARAMETERS + LOOP_PARAMETERS
+#: What seeds one run's noise: a non-negative integer or a numpy Generator.
+Seed = int | np.integer[Any] | np.random.Generator
 
 
 @dataclass(frozen=True)
@@ -148,7 +153,7 @@ class LoopConfig:
     actuator_gain: float = 1.0
     delay: int = 5
     faults: tuple[Fault, ...] = ()
-    initial: str = "steady"
+    initial: Literal["steady", "rest"] = "steady"
 
     def __post_init__(self) -> None:
         check_plant(self.motor, "motor")
@@ -210,10 +215,11 @@ class LoopConfig:
         factor = check_positive(factor, "factor")
         if name in self.motor.parameter_names:
             return replace(self, motor=self.motor.scaled(name, factor))
+        change: dict[str, Any] = {name: self.value(name) * factor}
         if name in ("Kp", "Ti"):
-            return replace(self, controller=replace(self.controller, **{name: self.value(name) * factor}))
+            return replace(self, controller=replace(self.controller, **change))
         if name in ("sensor_gain", "actuator_gain"):
-            return replace(self, **{name: self.value(name) * factor})
+            return replace(self, **change)
         raise ValueError(f"name must be one of {self.fault_parameters}, got {name!r}")
 
     def with_fault(self, parameter: str, factor: float, time: float,
@@ -227,7 +233,7 @@ class LoopConfig:
 
     def change_steps(self) -> tuple[int, ...]:
         """Samples ``< K`` at which some parameter changes (each sample of a ramp)."""
-        steps = set()
+        steps: set[int] = set()
         K = self.n_samples
         for f in self.faults:
             k0 = self.fault_step(f)
@@ -269,8 +275,8 @@ class SimRecord:
         True fault signal: 0 before the (first) fault, then its sign (+1 increase, -1 decrease).
     configs : tuple of LoopConfig
         Configuration of each run.
-    seeds : tuple
-        Seed (or generator description) of each run.
+    seeds : tuple of int or numpy.random.Generator
+        The seed or generator each run was given.
     """
 
     t: np.ndarray
@@ -280,7 +286,7 @@ class SimRecord:
     x: np.ndarray
     fault: np.ndarray
     configs: tuple[LoopConfig, ...]
-    seeds: tuple
+    seeds: tuple[Seed, ...]
 
     @property
     def n_runs(self) -> int:
@@ -297,7 +303,7 @@ class SimRecord:
                        fault=self.fault[s], configs=self.configs[s], seeds=self.seeds[s])
 
 
-def steady_state(config: LoopConfig) -> tuple[float, np.ndarray]:
+def steady_state(config: LoopConfig) -> tuple[float, NDArray[np.float64]]:
     """Operating point of the nominal loop: controller output ``u_ss`` and plant state ``x_ss``.
 
     With integral action the loop settles where ``y = r0``, i.e. ``Ks C x_ss = r0`` with
@@ -309,7 +315,8 @@ def steady_state(config: LoopConfig) -> tuple[float, np.ndarray]:
     return float(u_ss), x_per_u * u_ss
 
 
-def make_generators(seeds, n: int | None = None) -> list[np.random.Generator]:
+def make_generators(seeds: Seed | Sequence[Seed], n: int | None = None
+                    ) -> list[np.random.Generator]:
     """One ``numpy.random.Generator`` per run from an int, a generator, or a sequence of them."""
     if isinstance(seeds, (int, np.integer, np.random.Generator)):
         seeds = [seeds]
@@ -391,8 +398,8 @@ def _run_plan(cfg: LoopConfig) -> tuple:
         return _plan(cfg)
 
 
-def simulate(config: LoopConfig | Sequence[LoopConfig], seeds, law: RelayLaw | None = None
-             ) -> SimRecord:
+def simulate(config: LoopConfig | Sequence[LoopConfig], seeds: Seed | Sequence[Seed],
+             law: RelayLaw | None = None) -> SimRecord:
     """Simulate the closed loop of Fig. 1 for a batch of runs (compiled kernel).
 
     Parameters

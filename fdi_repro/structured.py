@@ -58,8 +58,10 @@ from __future__ import annotations
 import functools
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any, Literal, get_args
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy import stats
 
 from ._validate import check_choices, check_int, check_positive, check_probability
@@ -71,12 +73,15 @@ from .signatures import FaultFamily, fit_switched, learn_family, tangent_family
 from .simulation import LoopConfig, SimRecord
 
 __all__ = ["ABLATIONS", "ablation_models", "StructuredConfig", "StructuredModel",
-           "fit_structured", "run_structured", "structured_signals", "ISOLATION_MODES"]
+           "fit_structured", "run_structured", "structured_signals", "ISOLATION_MODES",
+           "IsolationMode"]
 
 #: ``"switched"``: switched-template fit with the goodness-of-fit test (the scheme);
 #: ``"nearest"``: the same fit, the sign of ``gamma - 1`` named whatever the fit quality (no
 #: unknown-fault rejection: the ablation of the test).
-ISOLATION_MODES = ("switched", "nearest")
+IsolationMode = Literal["switched", "nearest"]
+#: The values of :data:`IsolationMode`.
+ISOLATION_MODES: tuple[IsolationMode, ...] = get_args(IsolationMode)
 _CHANNELS = ("plant", "controller")
 _BLOCK = 200
 
@@ -112,7 +117,7 @@ class StructuredConfig:
         before the onset, its change-time estimate) to the sample before the onset.
     channels : tuple of str
         Residuals used (``"plant"``, ``"controller"``): ablation.
-    isolation : str
+    isolation : {"switched", "nearest"}
         One of :data:`ISOLATION_MODES`.
     sigma_floor : float
         Floor of the controller residual's standard deviation (see :mod:`fdi_repro.parity`).
@@ -127,8 +132,8 @@ class StructuredConfig:
     tolerance: float = 1e-3
     grid_step: float = 0.01
     t0_search: int = 1
-    channels: tuple = _CHANNELS
-    isolation: str = "switched"
+    channels: tuple[str, ...] = _CHANNELS
+    isolation: IsolationMode = "switched"
     sigma_floor: float = DEFAULT_SIGMA_FLOOR
 
     def __post_init__(self) -> None:
@@ -177,10 +182,11 @@ class StructuredModel:
     controller: ControllerModel
     family: FaultFamily
     config: StructuredConfig
-    names: tuple = ("R", "Kp")
+    names: tuple[str, ...] = ("R", "Kp")
     Ts: float = 1.0 / 3.0
     grid: np.ndarray = field(init=False, repr=False)
-    hypotheses: tuple = field(init=False, repr=False)
+    hypotheses: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] = field(
+        init=False, repr=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.oe, OEModel):
@@ -375,12 +381,13 @@ def _check_run(record, model) -> int:
     return arm
 
 
-def _channels(r, y, u, model: StructuredModel, arm: int) -> dict:
+def _channels(r: np.ndarray, y: np.ndarray, u: np.ndarray, model: StructuredModel,
+              arm: int) -> dict[str, np.ndarray]:
     """Residuals and CUSUM statistics of one block of runs (arrays (n, K))."""
     cfg = model.config
     n, K = y.shape
     r0, yhat = model.oe.residual(y, u)
-    out = {"r0": r0, "phi": np.ascontiguousarray(model.oe.regressors(yhat, u))}
+    out: dict[str, np.ndarray] = {"r0": r0, "phi": np.ascontiguousarray(model.oe.regressors(yhat, u))}
     zero = np.zeros((n, K))
     if "plant" in cfg.channels:
         out["gp"], out["lp"] = cusum(variance_llr(r0 / model.oe.sigma, cfg.rho), start=arm)
@@ -398,7 +405,7 @@ def _channels(r, y, u, model: StructuredModel, arm: int) -> dict:
     return out
 
 
-def structured_signals(record: SimRecord, model: StructuredModel) -> dict:
+def structured_signals(record: SimRecord, model: StructuredModel) -> dict[str, Any]:
     """The scheme's per-sample signals, for figures (each (N, K)).
 
     Returns
@@ -467,7 +474,7 @@ ABLATIONS = {
 }
 
 
-def ablation_models(base: StructuredModel) -> dict:
+def ablation_models(base: StructuredModel) -> dict[str, StructuredModel]:
     """The structured scheme with one ingredient taken away at a time (:data:`ABLATIONS`)."""
     if not isinstance(base, StructuredModel):
         raise ValueError(f"base must be a StructuredModel, got {type(base).__name__}")

@@ -40,19 +40,26 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 from ._validate import check_choices
-from .diagnosis import THRESHOLDS
+from .diagnosis import THRESHOLDS, ThresholdMode
 
 __all__ = ["Variant", "VARIANTS", "DEFAULT_VARIANTS", "check_variants", "ESTIMATORS",
-           "INFLUENCES", "ARMINGS"]
+           "INFLUENCES", "ARMINGS", "Estimator", "Arming", "InfluenceKind"]
 
 #: On-line estimators a variant may use.
-ESTIMATORS = ("vff", "constant", "signals", "structured")
+Estimator = Literal["vff", "constant", "signals", "structured"]
 #: When the detector of a VFF variant is armed.
-ARMINGS = ("fixed", "settled")
+Arming = Literal["fixed", "settled"]
 #: Influence matrices a variant may isolate with (None: detection only).
-INFLUENCES = ("central", "secant")
+InfluenceKind = Literal["central", "secant"]
+#: The values of :data:`Estimator`.
+ESTIMATORS: tuple[Estimator, ...] = get_args(Estimator)
+#: The values of :data:`Arming`.
+ARMINGS: tuple[Arming, ...] = get_args(Arming)
+#: The values of :data:`InfluenceKind`.
+INFLUENCES: tuple[InfluenceKind, ...] = get_args(InfluenceKind)
 
 
 @dataclass(frozen=True)
@@ -87,13 +94,13 @@ class Variant:
 
     name: str
     description: str
-    estimator: str = "vff"
-    threshold: str = "paper"
+    estimator: Estimator = "vff"
+    threshold: ThresholdMode = "paper"
     q: bool = False
     feedback: bool = True
-    influence: str | None = "central"
-    rule: str = "angle"
-    arming: str = "fixed"
+    influence: InfluenceKind | None = "central"
+    rule: Literal["angle", "projection"] = "angle"
+    arming: Arming = "fixed"
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
@@ -119,7 +126,7 @@ class Variant:
         return self.influence is not None or self.estimator == "structured"
 
     @property
-    def loop_key(self) -> tuple:
+    def loop_key(self) -> tuple[str | bool, ...]:
         """Variants with equal keys share one on-line VFF loop (same alarms and estimates)."""
         if not self.feedback:
             return ("open",)
