@@ -28,7 +28,7 @@ import numpy as np
 
 from . import metrics as M
 from ._validate import check_positive
-from .schemes import UNKNOWN, SchemeResult
+from .schemes import SchemeResult
 
 __all__ = ["TARGETS", "evaluate_scenario", "fraction"]
 

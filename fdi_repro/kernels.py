@@ -98,9 +98,10 @@ def _plant_update(x, Ad, Bd, ua, out):
 
 
 @_kernel(parallel=True)
-def simulate_loop(r: FloatArray, v: FloatArray, x0: FloatArray, u0: FloatArray, seg_k: IntArray, Ad: FloatArray, Bd: FloatArray,
-                  C: FloatArray, Ks: FloatArray, Kp: FloatArray, ki: FloatArray, kt: FloatArray, law: int, u_min: float,
-                  u_max: float, relay_h: float, relay_eps: float, delay: int, y_out: FloatArray,
+def simulate_loop(r: FloatArray, v: FloatArray, x0: FloatArray, u0: FloatArray, seg_k: IntArray,
+                  Ad: FloatArray, Bd: FloatArray, C: FloatArray, Ks: FloatArray, Kp: FloatArray,
+                  ki: FloatArray, kt: FloatArray, law: int, u_min: float, u_max: float,
+                  relay_h: float, relay_eps: float, delay: int, y_out: FloatArray,
                   u_out: FloatArray, x_out: FloatArray) -> None:
     """Hybrid closed loop of paper Fig. 1 for ``N`` runs (simulation.py).
 
@@ -185,8 +186,8 @@ def draw_noise(gen: np.random.Generator, r0: float, sd_r: float, sd_v: float, r_
 
 
 @_kernel()
-def pi_rows(e: FloatArray, integ: FloatArray, Kp: FloatArray, ki: FloatArray, kt: FloatArray, u_min: float, u_max: float,
-            law: int, u_out: FloatArray) -> None:
+def pi_rows(e: FloatArray, integ: FloatArray, Kp: FloatArray, ki: FloatArray, kt: FloatArray,
+            u_min: float, u_max: float, law: int, u_out: FloatArray) -> None:
     """One PI sample for ``N`` rows (controller.pi_step); ``integ`` updated in place."""
     for i in range(e.shape[0]):
         u_out[i], integ[i] = _pi_update(e[i], integ[i], Kp[i], ki[i], kt[i], u_min, u_max, law)
@@ -266,11 +267,11 @@ def _lambda(k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, reco
 
 
 @_kernel(parallel=True)
-def rls_series(Phi: FloatArray, y: FloatArray, theta0: FloatArray, p0: float, start: int, det: BoolArray,
-               const_lam: float, Ts: float, tau_s: float, tau_n: float, tau_f: float,
-               beta: float, startup_steps: int, recover_steps: int, trace_max: float,
-               theta_out: FloatArray, lam_out: FloatArray, tau_out: FloatArray, guarded_out: BoolArray,
-               P_out: FloatArray) -> None:
+def rls_series(Phi: FloatArray, y: FloatArray, theta0: FloatArray, p0: float, start: int,
+               det: BoolArray, const_lam: float, Ts: float, tau_s: float, tau_n: float,
+               tau_f: float, beta: float, startup_steps: int, recover_steps: int, trace_max: float,
+               theta_out: FloatArray, lam_out: FloatArray, tau_out: FloatArray,
+               guarded_out: BoolArray, P_out: FloatArray) -> None:
     """Whole-record RLS for ``N`` runs (rls.rls).
 
     Phi : (N, K, m); y : (N, K); theta0 : (N, m); det : (N, K) bool, True at every ``k_f``
@@ -305,8 +306,8 @@ def rls_series(Phi: FloatArray, y: FloatArray, theta0: FloatArray, p0: float, st
 
 
 @_kernel()
-def rls_rows(theta: FloatArray, P: FloatArray, Phi: FloatArray, y: FloatArray, lam: FloatArray, trace_max: float,
-             lam_out: FloatArray, guarded_out: BoolArray) -> None:
+def rls_rows(theta: FloatArray, P: FloatArray, Phi: FloatArray, y: FloatArray, lam: FloatArray,
+             trace_max: float, lam_out: FloatArray, guarded_out: BoolArray) -> None:
     """One RLS step for ``N`` rows in place (the step-wise RecursiveLeastSquares)."""
     m = theta.shape[1]
     g = np.empty(m)
@@ -374,7 +375,8 @@ def _standardize_project(theta, mean, inv_scale, P, x_out, s_out):
 
 
 @_kernel(parallel=True)
-def scores_series(theta: FloatArray, mean: FloatArray, inv_scale: FloatArray, P: FloatArray, out: FloatArray) -> None:
+def scores_series(theta: FloatArray, mean: FloatArray, inv_scale: FloatArray, P: FloatArray,
+                  out: FloatArray) -> None:
     """Eq. (4)-(6) for ``B`` rows: ``theta`` (B, m) -> scores ``out`` (B, a), with the
     detector's arithmetic (:func:`_standardize_project`)."""
     B, m = theta.shape
@@ -426,10 +428,11 @@ def _alarm_update(exceed, counted, armed, below, rearm):
 
 
 @_kernel()
-def detector_rows(theta: FloatArray, active: BoolArray, mean: FloatArray, inv_scale: FloatArray, P: FloatArray,
-                  inv_eig: FloatArray, limit: float, rearm: int, ring: FloatArray, sums: FloatArray,
-                  pos: IntArray, count: IntArray, pushes: IntArray, armed: BoolArray, below: IntArray,
-                  cd_out: FloatArray, fd_out: BoolArray, onset_out: BoolArray) -> None:
+def detector_rows(theta: FloatArray, active: BoolArray, mean: FloatArray, inv_scale: FloatArray,
+                  P: FloatArray, inv_eig: FloatArray, limit: float, rearm: int, ring: FloatArray,
+                  sums: FloatArray, pos: IntArray, count: IntArray, pushes: IntArray,
+                  armed: BoolArray, below: IntArray, cd_out: FloatArray, fd_out: BoolArray,
+                  onset_out: BoolArray) -> None:
     """One step of the sliding-window detector for ``N`` rows (detection.WindowDetector).
 
     ring : (N, L, a) scores and sums (N, a) their running sums (:func:`_window_step`); pos,
@@ -477,8 +480,9 @@ def centroid_series(x: FloatArray, L: int, out: FloatArray) -> None:
 
 
 @_kernel(parallel=True)
-def signal_t2_series(r: FloatArray, y: FloatArray, u: FloatArray, lags: int, mean: FloatArray, inv_scale: FloatArray,
-                     P: FloatArray, inv_eig: FloatArray, L: int, arm: int, out: FloatArray) -> None:
+def signal_t2_series(r: FloatArray, y: FloatArray, u: FloatArray, lags: int, mean: FloatArray,
+                     inv_scale: FloatArray, P: FloatArray, inv_eig: FloatArray, L: int, arm: int,
+                     out: FloatArray) -> None:
     """Centroid T^2 of lagged loop signals (the "traditional" signal PCA, signalpca.py).
 
     ``z(k) = [r(k), y(k), u(k), r(k-1), ..., u(k-lags)]`` (zeros before the record), projected
@@ -530,14 +534,15 @@ def alarm_series(exceed: BoolArray, counted: BoolArray, rearm: int, onset_out: B
 
 
 @_kernel(parallel=True)
-def online_series(y: FloatArray, r: FloatArray, na: int, nb: int, nk: int, start: int, arm_runs: IntArray,
-                  keep_from: int, p0: float, const_lam: float, Ts: float, tau_s: float,
-                  tau_n: float, tau_f: float, beta: float, startup_steps: int,
+def online_series(y: FloatArray, r: FloatArray, na: int, nb: int, nk: int, start: int,
+                  arm_runs: IntArray, keep_from: int, p0: float, const_lam: float, Ts: float,
+                  tau_s: float, tau_n: float, tau_f: float, beta: float, startup_steps: int,
                   recover_steps: int, release_steps: int, trace_max: float, mean: FloatArray,
                   inv_scale: FloatArray, P: FloatArray, inv_eig: FloatArray, L: int, rearm: int,
-                  limits: FloatArray, q_limits: FloatArray, q_on: BoolArray, feedback: BoolArray, trace: IntArray,
-                  theta_out: FloatArray, scores_out: FloatArray, cd_out: FloatArray, q_out: FloatArray,
-                  tau_out: FloatArray, fd_out: BoolArray, onset_out: BoolArray) -> None:
+                  limits: FloatArray, q_limits: FloatArray, q_on: BoolArray, feedback: BoolArray,
+                  trace: IntArray, theta_out: FloatArray, scores_out: FloatArray,
+                  cd_out: FloatArray, q_out: FloatArray, tau_out: FloatArray, fd_out: BoolArray,
+                  onset_out: BoolArray) -> None:
     """The on-line loop of the scheme (diagnosis.online_arx) for ``G * N`` rows.
 
     Row ``g * N + i`` is run ``i`` of ``y, r`` (N, K) with limits ``limits[g]``,
@@ -684,7 +689,6 @@ def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True)
         if ab > smax:
             smax = ab
     zero = smax == 0.0
-    inv_norm = 0.0
     if not zero:
         # |d| scaled by the largest entry first: 1e-300 or 1e300 deviations keep their direction
         inv_s = 1.0 / smax
@@ -734,9 +738,10 @@ def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True)
 
 
 @_kernel(parallel=True)
-def isolate_rows(D: FloatArray, unit: FloatArray, norms: FloatArray, weight: FloatArray, active: BoolArray, angles: bool,
-                 an_out: FloatArray, fm_out: FloatArray, index_out: IntArray, sign_out: IntArray,
-                 angle_out: FloatArray, mag_out: FloatArray) -> None:
+def isolate_rows(D: FloatArray, unit: FloatArray, norms: FloatArray, weight: FloatArray,
+                 active: BoolArray, angles: bool, an_out: FloatArray, fm_out: FloatArray,
+                 index_out: IntArray, sign_out: IntArray, angle_out: FloatArray,
+                 mag_out: FloatArray) -> None:
     """:func:`_isolate_row` for ``B`` rows of ``D`` (B, m) (the functions of isolation.py),
     in blocks of rows (one scratch vector per block, not per row)."""
     B, m = D.shape
@@ -753,10 +758,10 @@ def isolate_rows(D: FloatArray, unit: FloatArray, norms: FloatArray, weight: Flo
 
 
 @_kernel(parallel=True)
-def isolate_series(theta: FloatArray, theta_nom: FloatArray, T: FloatArray, identity: bool, unit: FloatArray,
-                   norms: FloatArray, weight: FloatArray, active: BoolArray, onset: BoolArray, deviation: int,
-                   L: int, record_from: int, an_out: FloatArray, fm_out: FloatArray,
-                   fi_out: IntArray) -> None:
+def isolate_series(theta: FloatArray, theta_nom: FloatArray, T: FloatArray, identity: bool,
+                   unit: FloatArray, norms: FloatArray, weight: FloatArray, active: BoolArray,
+                   onset: BoolArray, deviation: int, L: int, record_from: int, an_out: FloatArray,
+                   fm_out: FloatArray, fi_out: IntArray) -> None:
     """Isolation along whole records (diagnosis.diagnose): theta (N, K, m) -> an, fm (N, K, p),
     fi (N, K) int64 (``sign * (index + 1)``, 0 where not ``active``).
 
@@ -944,8 +949,8 @@ def switched_response_kernel(phi: FloatArray, t0: int, k_end: int, F: FloatArray
 
 
 @_kernel()
-def switched_rss_kernel(r0: FloatArray, phi: FloatArray, s: int, k_end: int, t0s: IntArray, F: FloatArray,
-                        D: FloatArray, W: FloatArray) -> FloatArray:
+def switched_rss_kernel(r0: FloatArray, phi: FloatArray, s: int, k_end: int, t0s: IntArray,
+                        F: FloatArray, D: FloatArray, W: FloatArray) -> FloatArray:
     """Residual sums of squares of switched hypotheses over the span ``[s, k_end]``.
 
     Hypothesis ``(g, c)``: nominal up to the switch sample ``t0s[c] >= s``, then the response

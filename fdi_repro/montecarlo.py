@@ -204,7 +204,8 @@ class MonteCarloPlan:
     def describe(self) -> dict[str, Any]:
         """JSON-able description of the off-line part."""
         nom = self.setup.nominal
-        d: dict[str, Any] = {"eigenvalues": nom.pca.eigenvalues.tolist(), "n_components": nom.pca.n_components,
+        d: dict[str, Any] = {
+             "eigenvalues": nom.pca.eigenvalues.tolist(), "n_components": nom.pca.n_components,
              "n_training_samples": int(nom.samples.shape[0]),
              "t2_limits": {k: float(v) for k, v in self.limits.items()},
              "q_limit": float(self.q_limit), "influence_names": list(self.names),
@@ -415,7 +416,8 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
                 isolated[ik] = _isolation(plan, th, fdv, onv, plan.imx[v.influence], pca)
             iso = isolated[ik]
         out["variants"][v.name] = columns(onv, fdv, iso)
-    del loops, isolated
+    loops.clear()        # free the estimates (clear, not del: the closure stacked() names it)
+    isolated.clear()
 
     # ---- the structured scheme: its own residuals, detection and isolation
     if plan.structured is not None:

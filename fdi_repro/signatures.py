@@ -42,7 +42,7 @@ from ._validate import as_finite_array, check_int, check_positive
 from .arx import ARXOrder, fit_arx, regressor_matrix
 from .outputerror import PLANT_ORDER, oe_simulate
 from .kernels import switched_response_kernel, switched_rss_kernel
-from .simulation import FAULT_PARAMETERS, Fault, LoopConfig, simulate
+from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
 __all__ = ["tangent_family", "FaultFamily", "learn_family", "switched_response",
            "fit_switched", "SwitchedFit"]

@@ -387,7 +387,8 @@ def _channels(r: np.ndarray, y: np.ndarray, u: np.ndarray, model: StructuredMode
     cfg = model.config
     n, K = y.shape
     r0, yhat = model.oe.residual(y, u)
-    out: dict[str, np.ndarray] = {"r0": r0, "phi": np.ascontiguousarray(model.oe.regressors(yhat, u))}
+    out: dict[str, np.ndarray] = {"r0": r0,
+                                  "phi": np.ascontiguousarray(model.oe.regressors(yhat, u))}
     zero = np.zeros((n, K))
     if "plant" in cfg.channels:
         out["gp"], out["lp"] = cusum(variance_llr(r0 / model.oe.sigma, cfg.rho), start=arm)
