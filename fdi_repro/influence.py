@@ -46,7 +46,7 @@ from ._validate import check_choices, check_int, check_positive
 from .arx import ARXOrder, fit_arx, regressor_matrix
 from .isolation import InfluenceMatrix
 from .loopdelay import closed_loop_matrix, spectral_radius
-from .plant import DCMotor, motor_zoh
+from .plant import plant_zoh
 from .rls import ForgettingSchedule, rls
 from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
@@ -326,15 +326,17 @@ def _loop_inputs(config: LoopConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray
     Kp = c.controller.Kp
     ki = Kp * c.Ts / c.controller.Ti
     err = np.array([1.0, -1.0])               # d e / d [dither, noise]
+    Ad, Bd = plant_zoh(c.motor, c.Ts)
+    nx = Ad.shape[0]                          # the state layout of closed_loop_matrix
+    iI = nx                                   # the integrator; u(k-1) follows it
     B = np.zeros((n, 2))
     if c.delay >= 1:
-        B[3] = Kp * err
+        B[iI + 1] = Kp * err
     else:
-        Bd = motor_zoh(c.motor, c.Ts)[1] * c.actuator_gain
-        B[:2] = np.outer(Bd, Kp * err)
-    B[2] = ki * err
+        B[:nx] = np.outer(Bd * c.actuator_gain, Kp * err)
+    B[iI] = ki * err
     C = np.zeros(n)
-    C[1] = c.sensor_gain
+    C[:nx] = c.sensor_gain * np.asarray(c.motor.state_space()[2], dtype=float).ravel()
     return M, B, C
 
 
@@ -353,7 +355,8 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
     ``mu r0``.
 
     This is the fit that batch least squares on an infinitely long record of the linear loop
-    returns (the estimate of :func:`fit_theta`, without its noise).  The paper's DC motor only.
+    returns (the estimate of :func:`fit_theta`, without its noise).  Any
+    :class:`~fdi_repro.plant.Plant` (the state of :func:`~fdi_repro.loopdelay.closed_loop_matrix`).
 
     Returns
     -------
@@ -364,8 +367,8 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
     ValueError
         If the linear loop is unstable (no stationary regime), e.g. ``R -> 0.5 R`` at ``d = 5``.
     """
-    if not isinstance(config, LoopConfig) or not isinstance(config.motor, DCMotor):
-        raise ValueError("config must be a LoopConfig of the paper's DCMotor")
+    if not isinstance(config, LoopConfig):
+        raise ValueError(f"config must be a LoopConfig, got {type(config).__name__}")
     if not isinstance(order, ARXOrder):
         raise ValueError(f"order must be an ARXOrder, got {type(order).__name__}")
     rho = spectral_radius(config)

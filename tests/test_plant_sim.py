@@ -283,3 +283,21 @@ def test_another_plant_runs_through_the_same_loop_and_diagnosis():
         LoopConfig(motor=plant).with_fault("J", 1.5, 10.0)      # the motor's J is not this plant's
     with pytest.raises(ValueError, match=r"^motor must implement the Plant interface"):
         LoopConfig(motor=object())
+
+
+def test_the_exact_asymptotic_fit_works_for_another_plant():
+    """asymptotic_theta (the influence readings' exact LS projection) on the 4-state plant:
+    the limit of batch least squares on long records of the same loop."""
+    from dataclasses import replace
+
+    from fdi_repro.arx import ARXOrder, fit_arx
+    from fdi_repro.influence import asymptotic_theta
+    cfg = LoopConfig(motor=FlexibleShaftMotor(), reference=0.25)
+    order = ARXOrder()
+    rec = simulate(replace(cfg, duration=30000.0), list(range(200, 212)))
+    fits = np.array([fit_arx(rec.y[i, 300:], rec.r[i, 300:], order) for i in range(12)])
+    sem = fits.std(axis=0, ddof=1) / np.sqrt(len(fits))
+    got = asymptotic_theta(cfg, order)
+    np.testing.assert_array_less(np.abs(fits.mean(axis=0) - got), 4 * sem)
+    # and it is not the DC motor's projection
+    assert np.max(np.abs(got - asymptotic_theta(LoopConfig(reference=0.25), order))) > 20 * sem.max()
