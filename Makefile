@@ -8,7 +8,7 @@ STAMP   := $(VENV)/.installed
 # Matplotlib must pick the inline backend inside notebooks; an inherited Agg loses every figure.
 unexport MPLBACKEND
 
-.PHONY: install test unit nbval book pdf bench notebooks clean
+.PHONY: install test unit nbval book pdf bench notebooks mutate clean
 
 install: $(STAMP)
 
@@ -40,6 +40,14 @@ bench: $(STAMP)
 # Re-execute every chapter in place after a change to the code it calls (outputs are committed).
 notebooks: $(STAMP)
 	$(BIN)/python tools/execute_notebooks.py
+
+# Mutation testing of the core (rls, pca, isolation, detection and their kernels) against their
+# own tests: a maintainer command, not in CI (about 20 min on 2 cores).  Score per module; the
+# accepted equivalent mutants are listed in tests/mutation_equivalents.md (tools/mutate.py).
+MUTATE_JOBS ?= 2
+mutate: $(STAMP)
+	$(BIN)/python -m pip install -q -c constraints.txt -e ".[mutation]"
+	$(BIN)/python tools/mutate.py --jobs $(MUTATE_JOBS)
 
 clean:
 	rm -rf _build

@@ -122,7 +122,7 @@ def test_chapters_need_only_the_book_extra():
     assert used <= have, f"imported by book/*.ipynb but not declared: {used - have}"
 
 
-@pytest.mark.parametrize("group", ["dependencies", "book", "test"])
+@pytest.mark.parametrize("group", ["dependencies", "book", "test", "mutation"])
 def test_every_declared_distribution_is_pinned(group):
     names = CORE if group == "dependencies" else EXTRAS[group]
     missing = {n for n in names if n not in PINS}
