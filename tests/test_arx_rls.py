@@ -250,3 +250,243 @@ def test_detections_mask_equals_int_form_and_allows_several():
     assert c.lam[0, 700] == pytest.approx(1 - 1 / 30) and a.lam[0, 700] > 1 - 1 / 59
     with pytest.raises(ValueError, match=r"^detections must be"):
         rls(Phi, rec.y, detections=np.zeros((1, 5), dtype=bool))
+
+
+# ---------------------------------------------------------------------- found by mutation testing
+# (make mutate): boundaries of the schedule and of the wind-up guard, defaults, every message.
+def _msg(text):
+    """The whole error message, literally (a mutated word or argument name must not match)."""
+    import re
+    return "^" + re.escape(text) + "$"
+
+
+def test_tau_before_and_after_recover_and_at_its_boundaries():
+    s = ForgettingSchedule(recover=100.0)             # 300 samples at Ts = 1/3
+    assert s.recover_steps == 300 and ForgettingSchedule().recover_steps == -1
+    kf = 1000
+    for j in (0, 1, 36, 150, 299):                    # still the post-fault law before recover
+        eta = np.exp(-j / 3 / 12.0)
+        assert s.tau(kf + j, kf) == pytest.approx((10 * eta + 20 * (1 - eta)) * 3, rel=1e-12)
+    assert s.tau(kf + 300, kf) == 360.0               # back to tau_n exactly at recover
+    assert s.tau(kf - 1, kf) == 360.0                 # a detection in the future is not in force
+    # a recover shorter than half a sample rounds to 0 steps: straight back to tau_n
+    assert ForgettingSchedule(recover=0.1).recover_steps == 0
+    assert ForgettingSchedule(recover=0.1).tau(kf, kf) == 360.0
+    # k_f = 0 is a detection (only negative means none), during the start-up as well
+    assert ForgettingSchedule().tau(5, 0) == pytest.approx(
+        (10 * np.exp(-5 / 36) + 20 * (1 - np.exp(-5 / 36))) * 3, rel=1e-12)
+    assert ForgettingSchedule().tau(5, -1) == 60.0
+
+
+def test_tau_any_integer_dtype_and_shapes():
+    s = ForgettingSchedule()
+    want = s.tau(1036, 1000)
+    got = s.tau(np.array([1036], dtype=np.uint16), np.array([1000], dtype=np.uint16))
+    assert got.dtype == float and got[0] == want
+    k = np.arange(6).reshape(2, 3)
+    assert s.tau(k).shape == (2, 3) and s.tau(k, np.full((2, 1), 4)).shape == (2, 3)
+    np.testing.assert_array_equal(s.lam(np.array([0, 200]), np.array([-1, 200])),
+                                  [1 - 1 / 60, 1 - 1 / 30])
+    with pytest.raises(ValueError, match=_msg("k must be non-negative integers")):
+        s.tau(np.array([1.0]))
+    with pytest.raises(ValueError, match=_msg("k must be non-negative integers")):
+        s.tau(np.array([3, -1]))
+    with pytest.raises(ValueError, match=_msg("k_f must be integers (negative = no detection)")):
+        s.tau(3, 1.5)
+    with pytest.raises(ValueError, match=_msg("k and k_f must broadcast, got shapes (3,) and (2,)")):
+        s.tau(np.arange(3), np.arange(2))
+
+
+def test_schedule_fields_are_floats_and_checked_by_name():
+    s = ForgettingSchedule(Ts=np.float32(0.5), tau_s=20, startup=np.int64(40), recover=np.int64(9))
+    for name in ("Ts", "tau_s", "startup", "recover"):
+        assert type(getattr(s, name)) is float, name
+    assert ForgettingSchedule(startup=0.0).tau(0) == 360.0       # no start-up region
+    with pytest.raises(ValueError, match=_msg("startup must be finite and >= 0, got -1.0")):
+        ForgettingSchedule(startup=-1.0)
+    with pytest.raises(ValueError, match=_msg("recover must be finite and > 0, got 0.0")):
+        ForgettingSchedule(recover=0.0)
+    with pytest.raises(ValueError, match=_msg("tau_f must exceed one sample (Ts), got 0.25")):
+        ForgettingSchedule(Ts=0.25, tau_f=0.25)                 # exactly one sample
+    assert ForgettingSchedule(Ts=0.25, tau_f=0.375).tau_f == 0.375   # 1.5 samples is enough
+    assert ForgettingSchedule(Ts=2.0, tau_f=3.0, tau_s=30.0, tau_n=60.0).tau(0) == 15.0
+
+
+def test_for_period_fills_in_or_checks_the_loop_period():
+    s = ForgettingSchedule(tau_n=90.0).for_period(0.5)
+    assert s.Ts == 0.5 and s.tau_n == 90.0 and s.period == 0.5
+    assert s.for_period(0.5) is s
+    with pytest.raises(ValueError, match=_msg("forgetting.Ts = 0.5 differs from the loop's Ts = 0.25")):
+        s.for_period(0.25)
+    with pytest.raises(ValueError, match=_msg("Ts must be finite and > 0, got 0")):
+        ForgettingSchedule().for_period(0)
+
+
+def test_windup_guard_closed_form_with_a_zero_regressor():
+    # phi = 0: theta stays, P -> P / lambda each step; trace before step k is p0 m lambda^-k.
+    # With lambda = 1/2, p0 m = 2 and trace_max = 16 (all exact in binary): unguarded while the
+    # trace is <= 16 (steps 0..3, the 4th exactly at the limit), guarded from step 4 on, where
+    # lambda = 1 leaves P (trace 32) unchanged for ever.
+    K, m = 8, 2
+    Phi, y = np.zeros((K, m)), np.ones(K)
+    res = rls(Phi, y, forgetting=0.5, p0=1.0, trace_max=16.0, theta0=[0.25, -0.5])
+    np.testing.assert_array_equal(res.guarded[0], [False] * 4 + [True] * 4)
+    np.testing.assert_array_equal(res.lam[0], [0.5] * 4 + [1.0] * 4)
+    np.testing.assert_array_equal(res.P[0], 16.0 * np.eye(m))
+    np.testing.assert_array_equal(res.theta[0], np.tile([0.25, -0.5], (K, 1)))
+    assert res.guarded.dtype == bool
+    np.testing.assert_array_equal(res.tau[0], np.full(K, 2.0))
+    # the step-wise filter: the same flags, lambda and covariance
+    est = RecursiveLeastSquares(m, forgetting=0.5, p0=1.0, trace_max=16.0)
+    flags, lams = [], []
+    for k in range(K):
+        est.step(Phi[None, k], y[None, k])
+        flags.append(bool(est.guarded[0]))
+        lams.append(float(est.lam[0]))
+        assert est.guarded.dtype == bool and est.tau[0] == 2.0
+    assert flags == [False] * 4 + [True] * 4 and lams == [0.5] * 4 + [1.0] * 4
+    np.testing.assert_array_equal(est.P[0], 16.0 * np.eye(m))
+
+
+def test_constant_forgetting_horizon_and_stepwise_equals_whole_record():
+    rec = simulate(LoopConfig(duration=60.0), [3])
+    order = ARXOrder()
+    Phi = regressor_matrix(rec.y, rec.r, order)
+    res = rls(Phi, rec.y, forgetting=0.98, start=order.start)
+    np.testing.assert_allclose(res.tau[0, order.start:], 50.0, rtol=1e-12)
+    np.testing.assert_array_equal(res.lam[0, order.start:], 0.98)
+    est = RecursiveLeastSquares(5, forgetting=0.98, k0=order.start)
+    np.testing.assert_array_equal(est.current_lambda(), [0.98])
+    for k in range(order.start, Phi.shape[1]):
+        th = est.step(Phi[:, k], rec.y[:, k])
+        np.testing.assert_array_equal(th, res.theta[:, k])
+    np.testing.assert_allclose(est.tau, [50.0], rtol=1e-12)
+    one = rls(Phi, rec.y, forgetting=1.0, start=order.start)
+    assert np.all(np.isinf(one.tau[0])) and np.all(one.lam[0, order.start:] == 1.0)
+    est1 = RecursiveLeastSquares(5, forgetting=1.0)
+    est1.step(Phi[:, order.start], rec.y[:, order.start])
+    assert np.isinf(est1.tau[0])
+
+
+def test_before_start_rows_hold_theta0_lambda_one_and_the_schedule():
+    rec = simulate(LoopConfig(duration=60.0), [5])
+    order = ARXOrder()
+    Phi = regressor_matrix(rec.y, rec.r, order)
+    start = 130                                    # after the start-up region (120 samples)
+    th0 = np.array([0.1, -0.2, 0.3, -0.4, 0.5])
+    res = rls(Phi, rec.y, start=start, theta0=th0)
+    np.testing.assert_array_equal(res.theta[0, :start], np.tile(th0, (start, 1)))
+    np.testing.assert_array_equal(res.lam[0, :start], 1.0)
+    np.testing.assert_array_equal(res.tau[0, :120], 60.0)
+    np.testing.assert_array_equal(res.tau[0, 120:start], 360.0)
+    s = ForgettingSchedule()
+    np.testing.assert_array_equal(res.tau[0], s.tau(np.arange(Phi.shape[1])))
+    # start defaults to 0: the first sample is processed
+    assert rls(Phi[0, 8:], rec.y[0, 8:]).lam[0, 0] == 1 - 1 / 60
+
+
+def test_detections_at_the_edges_of_the_record():
+    rec = simulate(LoopConfig(duration=30.0), [6])
+    order = ARXOrder()
+    Phi = regressor_matrix(rec.y, rec.r, order)[:, 8:]
+    y = rec.y[:, 8:]
+    K = Phi.shape[1]
+    at0 = rls(Phi, y, detections=np.array([0]))
+    assert at0.lam[0, 0] == 1 - 1 / 30                 # k_f = 0 is a detection
+    plain = rls(Phi, y)
+    late = rls(Phi, y, detections=np.array([K]))       # at or after the end: ignored
+    np.testing.assert_array_equal(late.theta, plain.theta)
+    with pytest.raises(ValueError, match=_msg(
+            f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), got bool (1,)")):
+        rls(Phi, y, detections=np.array([True]))
+    with pytest.raises(ValueError, match=_msg(
+            f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), "
+            f"got int64 (1, {K})")):
+        rls(Phi, y, detections=np.zeros((1, K), dtype=np.int64))
+
+
+def test_rls_arguments_are_checked_by_name():
+    Phi, y = np.ones((10, 5)), np.ones(10)
+    assert rls(Phi, y[None]).theta.shape == (1, 10, 5)          # y (1, K) with Phi (K, m)
+    assert rls(np.ones((10, 1)), y).theta.shape == (1, 10, 1)   # a single regressor
+    assert rls(Phi, y, start=9).theta.shape == (1, 10, 5)       # one sample processed
+    assert rls(Phi, y, p0=100.0, trace_max=500.0).P.shape == (1, 5, 5)   # p0 m == trace_max
+    cases = [
+        (dict(Phi=np.ones((1, 1, 10, 5))), "Phi must have ndim in (2, 3), got shape (1, 1, 10, 5)"),
+        (dict(y=np.ones((1, 1, 10))), "y must have ndim in (1, 2), got shape (1, 1, 10)"),
+        (dict(y=np.r_[y[:-1], np.inf]), "y contains NaN or inf"),
+        (dict(Phi=np.ones((10, 0))), "Phi must have at least one regressor column"),
+        (dict(start=-1), "start must be >= 0, got -1"),
+        (dict(start=10), "y is too short: 10 samples with start = 10"),
+        (dict(p0=0.0), "p0 must be finite and > 0, got 0.0"),
+        (dict(trace_max=-1.0), "trace_max must be finite and > 0, got -1.0"),
+        (dict(p0=100.0, trace_max=499.0), "p0 * n_params = 500.0 exceeds trace_max = 499.0"),
+        (dict(p0=(1e8 + 0.5) / 5), "p0 * n_params = 100000000.5 exceeds trace_max = 100000000.0"),
+        (dict(theta0=np.ones(4)), "theta0 must have shape (5,) or (1, 5), got (4,)"),
+        (dict(theta0=np.ones((1, 1, 5))), "theta0 must have ndim in (1, 2), got shape (1, 1, 5)"),
+        (dict(theta0=[np.nan] * 5), "theta0 contains NaN or inf"),
+    ]
+    for kw, text in cases:
+        args = dict(Phi=Phi, y=y) | kw
+        with pytest.raises(ValueError, match=_msg(text)):
+            rls(**args)
+    res = rls(Phi, y, theta0=np.arange(5.0)[None], start=3)
+    np.testing.assert_array_equal(res.theta[0, 0], np.arange(5.0))
+
+
+def test_recursive_least_squares_defaults_state_and_messages():
+    est = RecursiveLeastSquares(3)
+    assert (est.n_runs, est.n_params, est.k, est.trace_max) == (1, 3, 0, 1e8)
+    np.testing.assert_array_equal(est.lam, [1.0])
+    np.testing.assert_array_equal(est.tau, [0.0])
+    assert est.guarded.dtype == bool and not est.guarded.any()
+    assert est.k_f.dtype == np.int64 and est.k_f.tolist() == [-1]
+    np.testing.assert_array_equal(est.P, 1e3 * np.eye(3)[None])
+    assert RecursiveLeastSquares(1, 1, trace_max=1e3).trace_max == 1e3
+    assert RecursiveLeastSquares(5, p0=100.0, trace_max=500.0).trace_max == 500.0
+    e2 = RecursiveLeastSquares(2, 3, theta0=[1.0, 2.0])
+    np.testing.assert_array_equal(e2.theta, [[1.0, 2.0]] * 3)
+    e3 = RecursiveLeastSquares(2, 3, theta0=[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    np.testing.assert_array_equal(e3.theta[2], [5.0, 6.0])
+    cases = [
+        (dict(n_params=0), "n_params must be >= 1, got 0"),
+        (dict(n_runs=0), "n_runs must be >= 1, got 0"),
+        (dict(p0=0), "p0 must be finite and > 0, got 0"),
+        (dict(trace_max=-1), "trace_max must be finite and > 0, got -1"),
+        (dict(p0=100.0, trace_max=199.0), "p0 * n_params = 200.0 exceeds trace_max = 199.0"),
+        (dict(theta0=[1.0, 2.0, 3.0]), "theta0 must have shape (2,) or (3, 2), got (3,)"),
+        (dict(theta0=np.ones((1, 3, 2))), "theta0 must have ndim in (1, 2), got shape (1, 3, 2)"),
+        (dict(theta0=[np.inf, 0.0]), "theta0 contains NaN or inf"),
+        (dict(k0=-1), "k0 must be >= 0, got -1"),
+    ]
+    for kw, text in cases:
+        with pytest.raises(ValueError, match=_msg(text)):
+            RecursiveLeastSquares(**(dict(n_params=2, n_runs=3) | kw))
+    e = RecursiveLeastSquares(2, 2)
+    with pytest.raises(ValueError, match=_msg("phi must have shape (2, 2), got (2,)")):
+        e.step(np.ones(2), np.ones(2))
+    with pytest.raises(ValueError, match=_msg("y must have shape (2,), got (1,)")):
+        e.step(np.ones((2, 2)), np.ones(1))
+    with pytest.raises(ValueError, match=_msg("phi contains NaN or inf")):
+        e.step(np.full((2, 2), np.nan), np.ones(2))
+    with pytest.raises(ValueError, match=_msg("y contains NaN or inf")):
+        e.step(np.ones((2, 2)), [np.nan, 0.0])
+    with pytest.raises(ValueError, match=_msg("mask must be a bool array of shape (2,), got int64 (2,)")):
+        e.fault_detected(np.array([1, 0]))
+    with pytest.raises(ValueError, match=_msg("mask must be a bool array of shape (2,), got bool (3,)")):
+        e.fault_detected(np.array([True, False, True]))
+
+
+def test_fault_detected_and_current_lambda_follow_the_schedule():
+    s = ForgettingSchedule()
+    est = RecursiveLeastSquares(2, 3, k0=200)
+    np.testing.assert_array_equal(est.current_lambda(), np.full(3, 1 - 1 / 360))
+    est.fault_detected(np.array([False, True, False]))
+    assert est.k_f.tolist() == [-1, 200, -1]
+    np.testing.assert_array_equal(est.current_lambda(), [1 - 1 / 360, 1 - 1 / 30, 1 - 1 / 360])
+    est.step(np.ones((3, 2)), np.ones(3))
+    np.testing.assert_array_equal(est.tau, [360.0, 30.0, 360.0])
+    np.testing.assert_array_equal(est.lam, [1 - 1 / 360, 1 - 1 / 30, 1 - 1 / 360])
+    est.fault_detected()                                          # all runs, at k = 201
+    assert est.k_f.tolist() == [201, 201, 201]
+    np.testing.assert_allclose(est.current_lambda(), s.lam(np.full(3, 201), np.full(3, 201)))
