@@ -107,7 +107,8 @@ class PCAModel:
             raise ValueError(f"n_components must be <= m = {m}, got {a}")
         if not eig[a - 1] > 0:
             raise ValueError(
-                f"n_components = {a} retains a zero eigenvalue (lambda_{a} = {eig[a - 1]!r}); "
+                f"n_components = {a} retains a zero eigenvalue "
+                f"(lambda_{a} = {float(eig[a - 1])!r}); "
                 "the T^2 statistic would divide by zero")
         n = check_int(self.n_samples, "n_samples", minimum=a + 1)
         object.__setattr__(self, "mean", _readonly(mean))
