@@ -469,3 +469,153 @@ def test_angle_method_against_a_brute_force_oracle():
     np.testing.assert_allclose(res.angle_deg, np.min(both, axis=-1), atol=1e-9)
     np.testing.assert_allclose(res.magnitude, want_mag, rtol=1e-12)
     np.testing.assert_allclose(direct_angles(D, imx), direct, atol=1e-9)
+
+
+# ----------------------------------------------------------------- found by mutation testing
+def _msg(text):
+    """The whole error message, literally."""
+    import re
+    return "^" + re.escape(text) + "$"
+
+
+def _oracle_fi(D, W, normalize=True):
+    """fi by brute force with numpy: the largest (unit or raw) projection, ties to the lowest
+    column, sign + for a non-negative projection, 0 for a zero deviation."""
+    proj = D @ (W / np.linalg.norm(W, axis=0) if normalize else W)
+    j = np.argmax(np.abs(proj), axis=-1)
+    s = np.where(np.take_along_axis(proj, j[..., None], -1)[..., 0] >= 0, 1, -1)
+    return np.where(np.any(D != 0, axis=-1), s * (j + 1), 0)
+
+
+def test_isolation_codes_equal_the_decisions_without_the_angles():
+    from fdi_repro.isolation import isolation_codes
+    rng = np.random.default_rng(12)
+    W = rng.standard_normal((5, 3)) * [1.0, 5.0, 0.2]       # unequal norms: the rules differ
+    imx = InfluenceMatrix(W, ("R", "Kp", "J"))
+    D = rng.standard_normal((2100, 5))                       # more than two blocks of 1024 rows
+    D[7] = 0.0
+    D[8] = W[:, 0]                                           # column 0: code +1
+    for normalize in (True, False):
+        fi = isolation_codes(D, imx, normalize=normalize)
+        assert fi.dtype == np.int64 and fi.shape == (2100,)
+        np.testing.assert_array_equal(fi, _oracle_fi(D, W, normalize))
+        ref = (isolate_by_angle(D, imx) if normalize
+               else isolate_by_projection(D, imx, normalize=False))
+        np.testing.assert_array_equal(fi, ref.fi())
+    assert isolation_codes(D, imx)[8] == 1 and isolation_codes(D, imx)[7] == 0
+    assert np.any(isolation_codes(D, imx) != isolation_codes(D, imx, normalize=False))
+    act = np.arange(2100) % 3 != 0
+    np.testing.assert_array_equal(isolation_codes(D, imx, active=act),
+                                  np.where(act, _oracle_fi(D, W), 0))
+    assert isolation_codes(D.reshape(3, 700, 5), imx).shape == (3, 700)
+    with pytest.raises(ValueError, match=_msg("imx must be an InfluenceMatrix, got str")):
+        isolation_codes(D, "imx")
+    with pytest.raises(ValueError, match=_msg("normalize must be a bool, got 1")):
+        isolation_codes(D, imx, normalize=1)
+    with pytest.raises(ValueError, match=_msg(
+            "dtheta must have shape (..., m) with m = 5 (rows of Omega), got shape (4,)")):
+        isolation_codes(np.ones(4), imx)
+    with pytest.raises(ValueError, match=_msg(
+            "active must broadcast to the batch shape (2100,) of dtheta, got shape (3,)")):
+        isolation_codes(D, imx, active=np.ones(3, bool))
+
+
+def test_many_rows_equal_the_brute_force_oracle():
+    # the compiled isolation runs in blocks of 1024 rows: every row of every block is computed
+    rng = np.random.default_rng(13)
+    W = rng.standard_normal((4, 3))
+    imx = InfluenceMatrix(W, ("a", "b", "c"))
+    D = rng.standard_normal((2050, 4))
+    res = isolate_by_angle(D, imx)
+    fi = _oracle_fi(D, W)
+    np.testing.assert_array_equal(res.fi(), fi)
+    cos = (D / np.linalg.norm(D, axis=1, keepdims=True)) @ (W / np.linalg.norm(W, axis=0))
+    np.testing.assert_allclose(direct_angles(D, imx), np.degrees(np.arccos(cos)), atol=1e-9)
+    np.testing.assert_allclose(fault_magnitudes(D, imx), D @ W / np.sum(W * W, axis=0),
+                               rtol=1e-12, atol=1e-15)
+
+
+def test_tiny_and_huge_deviations_keep_their_direction_without_warnings():
+    import warnings
+    Om = np.eye(2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        np.testing.assert_allclose(direct_angles([1e-308, 1e-308], Om), [45.0, 45.0], atol=1e-12)
+        np.testing.assert_allclose(direct_angles([1e308, -1e308], Om), [45.0, 135.0], atol=1e-12)
+        assert direct_angles([-1.0, 0.0], Om)[0] == 180.0          # exactly antiparallel
+    with pytest.raises(ValueError, match=_msg(
+            "fault magnitudes overflowed: dtheta is too large or Omega too small for floating "
+            "point")):
+        fault_magnitudes([1e300, 0.0], np.array([[1e-300], [0.0]]))
+
+
+def test_influence_matrix_shapes_and_stored_fields():
+    one = InfluenceMatrix(np.array([[3.0], [4.0]]), ("R",), [1.0, 2.0])   # p = 1
+    assert one.norms.shape == (1,) and one.norms[0] == 5.0
+    np.testing.assert_array_equal(one.unit, [[0.6], [0.8]])
+    assert not one.theta_nom.flags.writeable and one.theta_nom.dtype == float
+    row = InfluenceMatrix(np.array([[1.0, -2.0]]), ("a", "b"))               # m = 1
+    assert row.angle_between("a", "b") == 180.0
+    assert row.with_columns("b").names == ("b",)                             # a single name
+    built = InfluenceMatrix.from_columns({"R": [1.0, 0.0]}, theta_nom=[0.5, 0.5])
+    np.testing.assert_array_equal(built.theta_nom, [0.5, 0.5])
+    np.testing.assert_array_equal(built.deviation([1.0, 1.0]), [0.5, 0.5])
+    cases = [
+        (lambda: InfluenceMatrix(np.eye(2)[:, :1] * [[0.0]], ("R",)),
+         "Omega column 0 ('R') has zero norm: an influence vector with no direction cannot be a "
+         "fault template"),
+        (lambda: direct_angles([1.0, 1.0], np.array([[1.0, 0.0], [0.0, 0.0]])),
+         "Omega column 1 has zero norm: an influence vector with no direction cannot be a fault "
+         "template"),
+        (lambda: InfluenceMatrix(np.eye(4)[:, :4], ("a", "b", "a", "c")),
+         "names must be unique, duplicated: ['a']"),
+        (lambda: InfluenceMatrix(np.eye(4), ("a", "b", "a", "b")),
+         "names must be unique, duplicated: ['a', 'b']"),
+        (lambda: InfluenceMatrix(np.eye(5)[:, :3], ("a", "b", "c"), np.ones((1, 5))),
+         "theta_nom must have ndim in (1,), got shape (1, 5)"),
+        (lambda: InfluenceMatrix(np.eye(5)[:, :3], ("a", "b", "c"), np.ones(4)),
+         "theta_nom must have shape (m,) = (5,), got (4,)"),
+        (lambda: InfluenceMatrix.from_columns([("R", [1.0, 0.0])]),
+         "columns must be a non-empty mapping name -> influence vector"),
+        (lambda: InfluenceMatrix.from_columns({}),
+         "columns must be a non-empty mapping name -> influence vector"),
+        (lambda: InfluenceMatrix.from_columns({"R": [np.nan, 0.0]}),
+         "columns['R'] contains NaN or inf"),
+        (lambda: InfluenceMatrix.from_columns({"R": [[1.0, 0.0]]}),
+         "columns['R'] must have ndim in (1,), got shape (1, 2)"),
+        (lambda: one.with_columns([]), "names must select at least one column"),
+        (lambda: row.deviation([1.0]),
+         "theta_nom is None: this InfluenceMatrix has no nominal vector"),
+        (lambda: isolate_by_angle([1.0, 1.0], "imx"), "imx must be an InfluenceMatrix, got str"),
+        (lambda: isolate_by_angle(np.ones((2, 2)), InfluenceMatrix(np.eye(2), ("a", "b")),
+                                  active=np.array(["a", "b"])),
+         "active must be a boolean mask, got dtype <U1"),
+    ]
+    for call, text in cases:
+        with pytest.raises(ValueError, match=_msg(text)):
+            call()
+    # 0/1 masks of any integer or floating type are accepted
+    imx = InfluenceMatrix(np.eye(2), ("a", "b"))
+    for dtype in (np.float32, np.int8, np.float64):
+        res = isolate_by_angle(np.ones((2, 2)), imx, active=np.array([1, 0], dtype=dtype))
+        np.testing.assert_array_equal(res.fi(), [1, 0])
+
+
+def test_isolation_result_fields_method_and_labels():
+    res = IsolationResult(index=[0.0, -1.0, 1.0], sign=[1.0, 0.0, -1.0], angle_deg=[1, 90, 2],
+                          magnitude=[1, 0, -2], names=["R", "Kp"], method="angle")
+    assert res.index.dtype == np.int64 and res.sign.dtype == np.int64
+    assert res.angle_deg.dtype == float and res.magnitude.dtype == float
+    for name in ("index", "sign", "angle_deg", "magnitude"):
+        assert not getattr(res, name).flags.writeable, name
+    assert res.names == ("R", "Kp")
+    np.testing.assert_array_equal(res.fi(), [1, 0, -2])
+    assert list(res.labels()) == ["R+", "none", "Kp-"]
+    assert [res.label(i) for i in range(3)] == ["R+", "none", "Kp-"]
+    with pytest.raises(ValueError, match=_msg("sign must have the shape (3,) of index, got (2,)")):
+        IsolationResult(index=[0, 1, 1], sign=[1, 1], angle_deg=[0, 0, 0], magnitude=[0, 0, 0],
+                        names=("a", "b"), method="angle")
+    imx = InfluenceMatrix(np.eye(2), ("a", "b"))
+    assert isolate_by_projection([1.0, 0.0], imx).method == "projection"
+    assert isolate_by_projection([1.0, 0.0], imx, normalize=False).method == \
+        "projection-unnormalized"
