@@ -193,8 +193,8 @@ def latch(exceed: ArrayLike, counted: ArrayLike, rearm: int = 1) -> np.ndarray:
     rearm = check_int(rearm, "rearm", minimum=1)
     K = ex.shape[-1]
     onset = np.zeros((ex.size // K, K) if K else (0, 0), dtype=bool)
-    kernels.alarm_series(np.ascontiguousarray(ex.reshape(-1, K)),
-                         np.ascontiguousarray(ok.reshape(-1, K)), rearm, onset)
+    kernels.alarm_series(np.ascontiguousarray(ex.reshape(onset.shape)),
+                         np.ascontiguousarray(ok.reshape(onset.shape)), rearm, onset)
     return onset.reshape(ex.shape)
 
 

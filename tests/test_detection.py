@@ -327,3 +327,133 @@ def test_window_detector_realarms_after_rearm_in_ellipse_samples(setup):
     det1 = WindowDetector(model, 1.0, window=L, n_runs=1, rearm=1)
     _, _, onset1 = _run_online(det1, theta)
     np.testing.assert_array_equal(np.flatnonzero(onset1[0]), [r[0] for r in runs])
+
+
+# ---------------------------------------------------------------------- found by mutation testing
+def _msg(text):
+    """The whole error message, literally."""
+    import re
+    return "^" + re.escape(text) + "$"
+
+
+def test_scores_are_the_standardised_vectors_times_the_loadings(setup):
+    model, sample, _ = setup
+    theta = sample((7,), np.random.default_rng(20))
+    want = ((theta - model.mean) / model.scale) @ model.loadings       # eq. (4) then eq. (6)
+    np.testing.assert_allclose(model.transform(theta), want, rtol=1e-10, atol=1e-12)
+
+
+def test_ring_resync_is_the_oldest_first_sum_bit_for_bit():
+    # whenever the ring wraps (k = L-1, 2L-1, ...) the running sum is recomputed from the ring,
+    # oldest first: the centroid there is exactly that sequential sum times 1/L
+    rng = np.random.default_rng(21)
+    L, K = 6, 60
+    x = rng.standard_normal((K, 2)) * 10.0 ** rng.integers(-3, 4, (K, 1))
+    cent, _ = window_centroids(x, L)
+    for k in range(L - 1, K, L):
+        acc = np.zeros(2)
+        for j in range(k - L + 1, k + 1):
+            acc = acc + x[j]
+        np.testing.assert_array_equal(cent[k], acc * (1.0 / L))
+
+
+def test_a_huge_excursion_leaves_no_round_off_behind():
+    # running sums (+ new - old) alone would keep ~1e12 eps = 1e-4 of the excursion for ever
+    rng = np.random.default_rng(22)
+    L = 5
+    x = rng.standard_normal((200, 1))
+    x[50:53] += 1e12
+    cent, _ = window_centroids(x, L)
+    direct = np.array([x[k - L + 1:k + 1].mean(axis=0) for k in range(L - 1, 200)])
+    np.testing.assert_allclose(cent[70:], direct[70 - L + 1:], atol=1e-12)
+
+
+def test_window_equal_to_the_record_and_shapes():
+    s = np.arange(10.0).reshape(5, 2)
+    cent, valid = window_centroids(s, 5)                                 # L = K is allowed
+    np.testing.assert_array_equal(cent[4], [4.0, 5.0])
+    assert valid.tolist() == [False] * 4 + [True]
+    model = fit_pca(np.random.default_rng(23).standard_normal((50, 3)), n_components=2)
+    cd, _ = centroid_statistic(model, np.zeros((4, 3)), 4)
+    assert cd.shape == (4,)
+    with pytest.raises(ValueError, match=_msg("scores must have shape (..., K, a), got (3,)")):
+        window_centroids(np.ones(3), 2)
+    with pytest.raises(ValueError, match=_msg(
+            "L = 21 is longer than the data (K = 20 samples in theta)")):
+        centroid_statistic(model, np.zeros((2, 20, 3)), 21)
+    with pytest.raises(ValueError, match=_msg("model must be a PCAModel, got NoneType")):
+        centroid_statistic(None, np.zeros((20, 3)), 5)
+
+
+def test_alarm_boundaries_defaults_and_dtypes():
+    cd = np.array([0.0, 2.0, 1.0, 2.0, 0.5, 2.0])
+    fd, onset = alarm_sequence(cd, 1.0)                 # cd == limit is inside the ellipse
+    assert fd.tolist() == [False, True, False, True, False, True]
+    assert np.flatnonzero(onset).tolist() == [1, 3, 5]  # default rearm = 1: every rising edge
+    fd_i, onset_i = alarm_sequence(cd, 1.0, valid=[1, 1, 1, 1, 1, 1])
+    assert fd_i.dtype == bool and onset_i.dtype == bool
+    from fdi_repro.detection import latch
+    ex = cd > 1.0
+    assert np.flatnonzero(latch(ex, True)).tolist() == [1, 3, 5]
+    assert latch(ex, True).dtype == bool
+    assert latch(np.zeros((2, 0), bool), True).shape == (2, 0)    # an empty record
+    assert alarm_sequence(np.zeros((3, 0)), 1.0)[1].shape == (3, 0)
+    cases = [
+        (lambda: alarm_sequence(1.0, 1.0), "cd must have a time axis, got shape ()"),
+        (lambda: alarm_sequence(cd, 1.0, rearm=1.5), "rearm must be an integer, got 1.5"),
+        (lambda: latch(np.bool_(True), True), "exceed must be a bool array with a time axis, got bool ()"),
+        (lambda: latch(np.zeros(3), True), "exceed must be a bool array with a time axis, got float64 (3,)"),
+        (lambda: latch(ex, [True, False]), "counted must broadcast to exceed's shape (6,)"),
+        (lambda: latch(ex, True, rearm=0), "rearm must be >= 1, got 0"),
+        (lambda: latch(ex, True, rearm="2"), "rearm must be an integer, got '2'"),
+    ]
+    for call, text in cases:
+        with pytest.raises(ValueError, match=_msg(text)):
+            call()
+
+
+def test_window_detector_defaults_state_and_exact_limit(setup):
+    model, sample, _ = setup
+    det = WindowDetector(model, 3.0)
+    assert (det.window, det.n_runs, det.rearm, det.limit) == (15, 1, 1, 3.0)
+    assert det.model is model
+    assert det.count.dtype == np.int64 and det.armed.dtype == bool and det.armed.all()
+    theta = sample((2, 40), np.random.default_rng(24))
+    theta[:, 20:] += 2 * model.scale * model.loadings[:, 0]
+    ref = WindowDetector(model, 1.0, window=5, n_runs=2)
+    cd, fd, onset = _run_online(ref, theta)
+    assert fd.dtype == bool and onset.dtype == bool and ref.count.tolist() == [5, 5]
+    # the limit set to a cd value the detector produced: that sample is not an exceedance
+    k = int(np.argmax(cd[0]))
+    lim = float(cd[0, k])
+    _, fd2, _ = _run_online(WindowDetector(model, lim, window=5, n_runs=2), theta)
+    assert not fd2[0, k] and np.array_equal(fd2[0], cd[0] > lim)
+
+
+def test_inactive_rows_do_not_stop_the_rows_after_them(setup):
+    model, sample, _ = setup
+    N, K, L = 3, 50, 6
+    theta = sample((N, K), np.random.default_rng(25))
+    active = np.ones((N, K), dtype=bool)
+    active[0, 10:20] = False                                       # the first row paused
+    det = WindowDetector(model, 1.0, window=L, n_runs=N)
+    cd, _, _ = _run_online(det, theta, active)
+    for i in (1, 2):
+        ref, _ = centroid_statistic(model, theta[i], L)
+        np.testing.assert_array_equal(cd[i], ref)                   # bit for bit
+    ref0, _ = centroid_statistic(model, theta[0, active[0]], L)
+    np.testing.assert_array_equal(cd[0, active[0]], ref0)
+
+
+def test_reset_restarts_the_ring_bit_for_bit(setup):
+    model, sample, _ = setup
+    L = 7
+    theta = sample((2, 80), np.random.default_rng(26))
+    det = WindowDetector(model, 1.0, window=L, n_runs=2)
+    _run_online(det, theta[:, :33])                                 # reset mid-ring
+    det.reset(np.array([True, False]))
+    cd, _, _ = _run_online(det, theta[:, 33:])
+    ref0, _ = centroid_statistic(model, theta[0, 33:], L)
+    ref1, _ = centroid_statistic(model, theta[1], L)
+    np.testing.assert_array_equal(cd[0], ref0)
+    np.testing.assert_array_equal(cd[1], ref1[33:])
