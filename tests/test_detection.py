@@ -381,8 +381,8 @@ def test_window_equal_to_the_record_and_shapes():
     with pytest.raises(ValueError, match=_msg(
             "L = 21 is longer than the data (K = 20 samples in theta)")):
         centroid_statistic(model, np.zeros((2, 20, 3)), 21)
-    with pytest.raises(ValueError, match=_msg("model must be a PCAModel, got NoneType")):
-        centroid_statistic(None, np.zeros((20, 3)), 5)
+    with pytest.raises(ValueError, match=_msg("model must be a PCAModel, got str")):
+        centroid_statistic("model", np.zeros((20, 3)), 5)
 
 
 def test_alarm_boundaries_defaults_and_dtypes():

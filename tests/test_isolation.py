@@ -619,3 +619,16 @@ def test_isolation_result_fields_method_and_labels():
     assert isolate_by_projection([1.0, 0.0], imx).method == "projection"
     assert isolate_by_projection([1.0, 0.0], imx, normalize=False).method == \
         "projection-unnormalized"
+
+
+def test_overflowing_projections_raise_no_warning_and_label_messages():
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        a = direct_angles([1.5e308, 1.5e308], np.array([[1.0], [1.0]]))  # the dot product is inf
+    assert a[0] == pytest.approx(0.0, abs=1e-6)
+    res = isolate_by_angle(np.ones((3, 2)), InfluenceMatrix(np.eye(2), ("a", "b")))
+    with pytest.raises(ValueError, match=_msg(
+            "i must index one element of a result of shape (3,), got i=slice(None, 2, None) "
+            "selecting shape (2,)")):
+        res.label(slice(2))

@@ -566,3 +566,17 @@ def test_q_limit_window_scales_each_residual_eigenvalue_by_its_factor():
     full = _hand_model(eig=(2.0, 1.0), a=2)
     with pytest.raises(ValueError, match=_msg("model: no residual space (a = m)")):
         q_limit_window(full, series[:, :2], 15, 0.01)
+
+
+def test_window_factor_never_exceeds_one_sample():
+    # a smooth bump hardly changes within a window: the factor is close to 1 and never above it
+    t = np.linspace(-1, 1, 161)
+    c = window_variance_factors(np.exp(-(t / 0.3) ** 2)[:, None], 5)
+    assert 0.99 < c[0] <= 1.0
+
+
+def test_q_limit_window_default_gain_is_one():
+    rng = np.random.default_rng(14)
+    model = _hand_model()
+    series = rng.standard_normal((5000, 4))
+    assert q_limit_window(model, series, 5, 0.05) == q_limit_window(model, series, 5, 0.05, 1.0)
