@@ -612,6 +612,10 @@ def test_isolation_result_fields_method_and_labels():
     np.testing.assert_array_equal(res.fi(), [1, 0, -2])
     assert list(res.labels()) == ["R+", "none", "Kp-"]
     assert [res.label(i) for i in range(3)] == ["R+", "none", "Kp-"]
+    # index -1 is "none" whatever the sign says
+    odd = IsolationResult(index=[-1], sign=[1], angle_deg=[90.0], magnitude=[0.0],
+                          names=("R",), method="angle")
+    assert odd.label(0) == "none" and list(odd.labels()) == ["none"]
     with pytest.raises(ValueError, match=_msg("sign must have the shape (3,) of index, got (2,)")):
         IsolationResult(index=[0, 1, 1], sign=[1, 1], angle_deg=[0, 0, 0], magnitude=[0, 0, 0],
                         names=("a", "b"), method="angle")
