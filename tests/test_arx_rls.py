@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
 
+from _match import whole as _msg
+
 from fdi_repro.arx import (ARXOrder, arx_tf, fit_arx, predict_arx, regressor_matrix,
                            simulate_arx)
 from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
@@ -254,10 +256,6 @@ def test_detections_mask_equals_int_form_and_allows_several():
 
 # ---------------------------------------------------------------------- found by mutation testing
 # (make mutate): boundaries of the schedule and of the wind-up guard, defaults, every message.
-def _msg(text):
-    """The whole error message, literally (a mutated word or argument name must not match)."""
-    import re
-    return "^" + re.escape(text) + "$"
 
 
 def test_tau_before_and_after_recover_and_at_its_boundaries():
@@ -293,7 +291,8 @@ def test_tau_any_integer_dtype_and_shapes():
         s.tau(np.array([3, -1]))
     with pytest.raises(ValueError, match=_msg("k_f must be integers (negative = no detection)")):
         s.tau(3, 1.5)
-    with pytest.raises(ValueError, match=_msg("k and k_f must broadcast, got shapes (3,) and (2,)")):
+    with pytest.raises(ValueError,
+                       match=_msg("k and k_f must broadcast, got shapes (3,) and (2,)")):
         s.tau(np.arange(3), np.arange(2))
 
 
@@ -316,7 +315,8 @@ def test_for_period_fills_in_or_checks_the_loop_period():
     s = ForgettingSchedule(tau_n=90.0).for_period(0.5)
     assert s.Ts == 0.5 and s.tau_n == 90.0 and s.period == 0.5
     assert s.for_period(0.5) is s
-    with pytest.raises(ValueError, match=_msg("forgetting.Ts = 0.5 differs from the loop's Ts = 0.25")):
+    with pytest.raises(ValueError,
+                       match=_msg("forgetting.Ts = 0.5 differs from the loop's Ts = 0.25")):
         s.for_period(0.25)
     with pytest.raises(ValueError, match=_msg("Ts must be finite and > 0, got 0")):
         ForgettingSchedule().for_period(0)
@@ -397,7 +397,8 @@ def test_detections_at_the_edges_of_the_record():
     late = rls(Phi, y, detections=np.array([K]))       # at or after the end: ignored
     np.testing.assert_array_equal(late.theta, plain.theta)
     with pytest.raises(ValueError, match=_msg(
-            f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), got bool (1,)")):
+            f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), "
+            "got bool (1,)")):
         rls(Phi, y, detections=np.array([True]))
     with pytest.raises(ValueError, match=_msg(
             f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), "
@@ -471,9 +472,11 @@ def test_recursive_least_squares_defaults_state_and_messages():
         e.step(np.full((2, 2), np.nan), np.ones(2))
     with pytest.raises(ValueError, match=_msg("y contains NaN or inf")):
         e.step(np.ones((2, 2)), [np.nan, 0.0])
-    with pytest.raises(ValueError, match=_msg("mask must be a bool array of shape (2,), got int64 (2,)")):
+    with pytest.raises(ValueError,
+                       match=_msg("mask must be a bool array of shape (2,), got int64 (2,)")):
         e.fault_detected(np.array([1, 0]))
-    with pytest.raises(ValueError, match=_msg("mask must be a bool array of shape (2,), got bool (3,)")):
+    with pytest.raises(ValueError,
+                       match=_msg("mask must be a bool array of shape (2,), got bool (3,)")):
         e.fault_detected(np.array([True, False, True]))
 
 

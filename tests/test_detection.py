@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from _latch_oracle import latch_oracle as _latch_oracle
+from _match import whole as _msg
 from fdi_repro.detection import (
     WindowDetector,
     alarm_sequence,
@@ -330,10 +331,6 @@ def test_window_detector_realarms_after_rearm_in_ellipse_samples(setup):
 
 
 # ---------------------------------------------------------------------- found by mutation testing
-def _msg(text):
-    """The whole error message, literally."""
-    import re
-    return "^" + re.escape(text) + "$"
 
 
 def test_scores_are_the_standardised_vectors_times_the_loadings(setup):
@@ -401,8 +398,10 @@ def test_alarm_boundaries_defaults_and_dtypes():
     cases = [
         (lambda: alarm_sequence(1.0, 1.0), "cd must have a time axis, got shape ()"),
         (lambda: alarm_sequence(cd, 1.0, rearm=1.5), "rearm must be an integer, got 1.5"),
-        (lambda: latch(np.bool_(True), True), "exceed must be a bool array with a time axis, got bool ()"),
-        (lambda: latch(np.zeros(3), True), "exceed must be a bool array with a time axis, got float64 (3,)"),
+        (lambda: latch(np.bool_(True), True),
+         "exceed must be a bool array with a time axis, got bool ()"),
+        (lambda: latch(np.zeros(3), True),
+         "exceed must be a bool array with a time axis, got float64 (3,)"),
         (lambda: latch(ex, [True, False]), "counted must broadcast to exceed's shape (6,)"),
         (lambda: latch(ex, True, rearm=0), "rearm must be >= 1, got 0"),
         (lambda: latch(ex, True, rearm="2"), "rearm must be an integer, got '2'"),

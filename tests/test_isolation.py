@@ -7,6 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from _match import whole as _msg
+
 from fdi_repro.isolation import (
     InfluenceMatrix,
     IsolationResult,
@@ -472,10 +474,6 @@ def test_angle_method_against_a_brute_force_oracle():
 
 
 # ----------------------------------------------------------------- found by mutation testing
-def _msg(text):
-    """The whole error message, literally."""
-    import re
-    return "^" + re.escape(text) + "$"
 
 
 def _oracle_fi(D, W, normalize=True):

@@ -4,16 +4,23 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from _match import whole as _msg
+
 from fdi_repro.pca import (
     PCAModel,
     f_table_lookup,
     fit_pca,
+    q_limit_jackson_mudholkar,
+    q_limit_window,
     select_n_components,
+    spe,
     t2_factor,
     t2_limit,
     t2_limit_chi2,
     t2_limit_mean,
     t2_limit_paper,
+    t2_limit_window,
+    window_variance_factors,
 )
 
 
@@ -284,19 +291,8 @@ def test_threshold_bad_inputs(func, args, match):
 
 
 # ---------------------------------------------------------------------- found by mutation testing
-from fdi_repro.pca import (  # noqa: E402
-    q_limit_jackson_mudholkar,
-    q_limit_window,
-    spe,
-    t2_limit_window,
-    window_variance_factors,
-)
 
 
-def _msg(text):
-    """The whole error message, literally."""
-    import re
-    return "^" + re.escape(text) + "$"
 
 
 def _hand_model(eig=(2.0, 1.0, 0.5, 0.25), a=2, n=500):
@@ -363,7 +359,8 @@ def test_pca_model_refuses_by_name(kwargs, text):
 
 def test_model_methods_messages():
     model = _hand_model()
-    with pytest.raises(ValueError, match=_msg("theta must have last dimension m = 4, got shape ()")):
+    with pytest.raises(ValueError,
+                       match=_msg("theta must have last dimension m = 4, got shape ()")):
         model.standardize(1.0)
     with pytest.raises(ValueError, match=_msg("scores contains NaN or inf")):
         model.t2_from_scores([np.nan, 0.0])
@@ -385,7 +382,8 @@ def test_select_n_components_edges():
     with pytest.raises(ValueError, match=_msg(
             "eigenvalues is too short: needs at least 1 samples, got 0")):
         select_n_components([])
-    with pytest.raises(ValueError, match=_msg("eigenvalues must have ndim in (1,), got shape (1, 2)")):
+    with pytest.raises(ValueError,
+                       match=_msg("eigenvalues must have ndim in (1,), got shape (1, 2)")):
         select_n_components([[1.0, 0.5]])
     with pytest.raises(ValueError, match=_msg("eigenvalues contains NaN or inf")):
         select_n_components([1.0, np.nan])

@@ -172,10 +172,14 @@ def load_results() -> dict[str, dict[str, str]]:
 
 
 def diff_of(name: str) -> str:
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    exe = Path(sys.executable).parent / "mutmut"
-    return subprocess.run([str(exe), "show", name], cwd=WORK, env=env, capture_output=True,
-                          text=True).stdout
+    """The unified diff of a mutant (mutmut's own, read in-process from the staged copy)."""
+    from mutmut.mutation.diff_apply import get_diff_for_mutant
+    cwd = os.getcwd()
+    os.chdir(WORK)
+    try:
+        return get_diff_for_mutant(name, path=f"fdi_repro/{name.split('.')[1]}.py")
+    finally:
+        os.chdir(cwd)
 
 
 def changed_lines(diff: str) -> tuple[str, str]:
@@ -219,7 +223,7 @@ def report(show_survivors: bool) -> int:
         elif changed_lines(diff_of(name))[1] != line:
             stale.append(f"{name}: the mutant is now `{changed_lines(diff_of(name))[1]}`")
     print(f"\n{'module':<14}{'mutants':>8}{'killed':>8}{'survived':>9}{'other':>7}"
-          f"{'score':>8}{'equiv.':>8}{'adjusted':>10}")
+          f"{'score':>8}{'accepted':>9}{'adjusted':>10}")
     tot = dict(n=0, k=0, s=0, e=0)
     survivors = []
     for mod, res in results.items():
@@ -229,13 +233,13 @@ def report(show_survivors: bool) -> int:
         e = sum(1 for name, st in res.items() if st == "survived" and name in accepted)
         survivors += [name for name, st in res.items() if st != KILLED and name not in accepted]
         adj = k / (n - e) if n > e else 1.0
-        print(f"{mod:<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>8}{adj:>10.1%}")
+        print(f"{mod:<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}{adj:>10.1%}")
         tot["n"] += n
         tot["k"] += k
         tot["s"] += s
         tot["e"] += e
     n, k, s, e = tot["n"], tot["k"], tot["s"], tot["e"]
-    print(f"{'core':<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>8}"
+    print(f"{'core':<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}"
           f"{k / (n - e):>10.1%}")
     print(f"\nscore: {k} of {n} mutants killed ({k / n:.1%}); {e} accepted as equivalent "
           f"(tests/mutation_equivalents.md): {k} of {n - e} ({k / (n - e):.1%})")
