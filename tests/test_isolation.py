@@ -608,6 +608,8 @@ def test_isolation_result_fields_method_and_labels():
         assert not getattr(res, name).flags.writeable, name
     assert res.names == ("R", "Kp")
     np.testing.assert_array_equal(res.fi(), [1, 0, -2])
+    np.testing.assert_array_equal(res.isolated, [True, False, True])   # column 0 is isolated
+    assert res.shape == (3,)
     assert list(res.labels()) == ["R+", "none", "Kp-"]
     assert [res.label(i) for i in range(3)] == ["R+", "none", "Kp-"]
     # index -1 is "none" whatever the sign says

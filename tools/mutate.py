@@ -2,8 +2,9 @@
 
 The core is the arithmetic of the scheme and the Python that guards it: ``rls.py``, ``pca.py``,
 ``isolation.py`` and ``detection.py``, and the numba kernels they call (``CORE_KERNELS`` of
-``kernels.py``).  Each mutant is run against the tests of its own module
-(``TEST_FILES``; the ``slow`` million-sample test left out), and the score is printed per module.
+``kernels.py``).  Each mutant is run against the core's own tests (``TEST_FILES``: the four
+modules' test files and ``test_engine.py``, the kernels' own; the ``slow`` million-sample test and
+the two tests of ``DESELECT`` left out), and the score is printed per module.
 
 Why a staged copy: mutmut 3 mutates a function by renaming it and dispatching to the original
 or a mutant through a Python "trampoline"; it leaves decorated functions alone, and a compiled
@@ -13,7 +14,9 @@ everything runs with ``NUMBA_DISABLE_JIT=1``: numba's ``njit`` then returns the 
 function, so the kernels run as the Python they are written in (numba compiles the same
 semantics; without the compile time the core tests even run faster).  Kernels outside the core
 (the simulation, the diagnosis loop, the sequential tests) keep their decorator, which is what
-tells mutmut not to mutate them.
+tells mutmut not to mutate them.  For the same reason the read-only ``@property`` getters of the
+core modules are staged as plain methods wrapped by ``property()`` after their definition
+(``ForgettingSchedule.recover_steps`` turns ``recover`` into samples).
 
 Accepted equivalent mutants are listed in ``tests/mutation_equivalents.md`` (one table row per
 mutant: its name, the mutated line, why no test can kill it).  The report checks each row
@@ -24,10 +27,12 @@ Usage::
 
     python tools/mutate.py                 # fresh run of every core mutant, then the report
     python tools/mutate.py --jobs 1        # one worker (the default is 2)
-    python tools/mutate.py --resume [NAME ...]   # re-stage sources and tests, keep the results,
-                                                 # re-test changed functions (or the NAMEs)
+    python tools/mutate.py --resume [NAME ...]   # re-stage, keep the results, re-test what
+                                                 # changed (or the NAMEs); after a test file
+                                                 # changed, mutmut forgets the results of every
+                                                 # mutant it covers: prefer a fresh run then
     python tools/mutate.py --report        # the report of the last run only
-    python tools/mutate.py --survivors     # ... and the diff of every unaccepted survivor
+    python tools/mutate.py --report --survivors  # ... with the diff of every unaccepted survivor
 """
 
 from __future__ import annotations
@@ -123,6 +128,37 @@ def strip_core_kernel_decorators(source: str) -> str:
     return "".join(lines)
 
 
+def unwrap_properties(source: str) -> str:
+    """Read-only ``@property`` getters as plain methods wrapped afterwards
+    (``name = property(_mutmut_prop_name)``): mutmut leaves decorated functions alone, and
+    getters such as ``ForgettingSchedule.recover_steps`` hold arithmetic worth mutating."""
+    tree = ast.parse(source)
+    lines = source.splitlines(keepends=True)
+    edits = []                                  # (line index, replacement lines), bottom-up
+    for cls in (n for n in tree.body if isinstance(n, ast.ClassDef)):
+        for fn in cls.body:
+            if not (isinstance(fn, ast.FunctionDef) and len(fn.decorator_list) == 1
+                    and isinstance(fn.decorator_list[0], ast.Name)
+                    and fn.decorator_list[0].id == "property"):
+                continue
+            d = fn.decorator_list[0]
+            indent = lines[fn.lineno - 1][: len(lines[fn.lineno - 1])
+                                          - len(lines[fn.lineno - 1].lstrip())]
+            new_def = lines[fn.lineno - 1].replace(f"def {fn.name}(",
+                                                   f"def _mutmut_prop_{fn.name}(", 1)
+            wrap = f"{indent}{fn.name} = property(_mutmut_prop_{fn.name})\n"
+            edits.append((fn.end_lineno, [wrap]))
+            edits.append((fn.lineno - 1, None, new_def))
+            edits.append((d.lineno - 1, None,
+                          f"{indent}# @property  (unwrapped by tools/mutate.py)\n"))
+    for e in sorted(edits, key=lambda e: e[0], reverse=True):
+        if e[1] is None:
+            lines[e[0]] = e[2]
+        else:
+            lines[e[0]:e[0]] = e[1]
+    return "".join(lines)
+
+
 def _sync(src: Path, dst: Path, text: str | None = None) -> None:
     """Write ``src`` (or ``text``) to ``dst`` only if the content differs: mutmut re-mutates a
     source file when it is newer than its mutated copy, so unchanged files keep their mtime."""
@@ -146,6 +182,8 @@ def stage(fresh: bool) -> None:
                 text = None
                 if src == ROOT / "fdi_repro" / "kernels.py":
                     text = strip_core_kernel_decorators(src.read_text())
+                elif src.parent == ROOT / "fdi_repro" and src.name in CORE_MODULES:
+                    text = unwrap_properties(src.read_text())
                 _sync(src, dst, text)
     _sync(ROOT / "pyproject.toml", WORK / "pyproject.toml",
           (ROOT / "pyproject.toml").read_text() + MUTMUT_CONFIG)
