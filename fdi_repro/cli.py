@@ -146,6 +146,8 @@ def _readings(args: argparse.Namespace) -> int:
                  progress=not args.quiet, checkpoint=checkpoint)
     paths = write_outputs(res, out, plots=not args.no_plots)
     best = res.best("any")
+    if best is None:                          # an empty search has no best reading
+        raise ValueError("no reading was evaluated (every reading was already done?)")
     dflt = res.default_candidate()
     _say(f"{len(res.results)} readings x {len(seeds)} seeds in {res.runtime_s:.1f} s; best "
          f"reading ({best.n_holding} paper claims on >= 80 % of seeds): {best.reading.label}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,7 @@ EXPERIMENTS = {
 }
 
 #: Every number the paper reports (section, value, what it is).
-PAPER = {
+PAPER: dict[str, Any] = {
     "eigenvalues": [3.36, 1.07, 0.43, 0.139, 4.06e-9],
     "explained_variance_2pc": 0.89,
     "n_components": 2,
@@ -74,7 +75,7 @@ def experiment_config(name: str, base: LoopConfig = LoopConfig(),
     if name not in EXPERIMENTS:
         raise ValueError(f"name must be one of {tuple(EXPERIMENTS)}, got {name!r}")
     sc = EXPERIMENTS[name]
-    if check_positive(ramp, "ramp", allow_zero=True) == 0.0 or not sc.is_fault:
+    if check_positive(ramp, "ramp", allow_zero=True) == 0.0 or sc.parameter is None:
         return sc.config(base, fault_time)
     return base.nominal().with_fault(sc.parameter, sc.factor, fault_time, ramp)
 

@@ -501,13 +501,14 @@ def influence_for(spec, config: LoopConfig = LoopConfig(), parameters=("R", "Kp"
         return asymptotic_influence(config, names, spec.h, order)
     if spec.method == "rls-steady":
         return rls_steady_influence(config, names, spec.factor, order, forgetting, p0)
-    usable = study is not None and study.central.names == names \
-        and study.theta_nom.shape == (order.n_params,)
+    if study is not None and (study.central.names != names
+                              or study.theta_nom.shape != (order.n_params,)):
+        study = None                                  # not the study of these parameters
     if spec.method == "central":
-        if usable and spec.h == 0.1:
+        if study is not None and spec.h == 0.1:
             return study.central
         return influence_study(config, names, (), spec.h, order).central
     key = f"{spec.factor:g}"
-    if usable and key in study.secant:
+    if study is not None and key in study.secant:
         return study.secant[key]
     return influence_study(config, names, (spec.factor,), 0.1, order).secant[key]

@@ -79,6 +79,7 @@ import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from types import MappingProxyType
+from typing import Any
 
 import numpy as np
 
@@ -427,7 +428,7 @@ class Reading:
 
     def parts(self) -> ReadingParts:
         """The configuration objects of this reading."""
-        v = self.as_dict()
+        v: dict[str, Any] = self.as_dict()       # values checked against AXES on construction
         loop = LoopConfig(delay=int(v["delay"]), reference=float(v["reference"]),
                           noise_var=1e-7 * (16.0 if v["sensor_noise"] == "input" else 1.0),
                           controller=PIController(antiwindup=v["antiwindup"]),
@@ -435,7 +436,7 @@ class Reading:
         startup = float(v["startup"])
         forgetting = ForgettingSchedule(startup=startup,
                                         recover=None if v["recover"] == "none" else float(v["recover"]))
-        thr: str | float = v["threshold"]
+        thr: Any = v["threshold"]
         if thr == "paper-unsquared":
             thr = t2_limit_paper() ** 2
         diagnosis = DiagnosisConfig(
@@ -644,7 +645,9 @@ def score(result: ReadingResult) -> tuple[int, float]:
 # =============================================================================== the runner
 def _offline_cfg(d: DiagnosisConfig) -> DiagnosisConfig:
     """The fields that shape the off-line model (detection/isolation ones at their defaults)."""
-    return DiagnosisConfig(forgetting=replace(d.forgetting, recover=None), p0=d.p0,
+    f = d.forgetting
+    return DiagnosisConfig(forgetting=replace(f, recover=None) if isinstance(f, ForgettingSchedule)
+                           else f, p0=d.p0,
                            training=d.training, training_window=d.training_window,
                            threshold=d.threshold, n_components=d.n_components)
 

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 
@@ -143,7 +144,7 @@ def isolation_status(first_correct_s: float | None, correct_fraction: float | No
     """
     most = (correct_fraction or 0.0) >= 0.5
     found = first_correct_s is not None
-    return _three(found and first_correct_s <= 1.0 and most,
+    return _three(first_correct_s is not None and first_correct_s <= 1.0 and most,
                   found and (most or final_label == want))
 
 
@@ -277,8 +278,8 @@ def seed_evidence(s: Setup, seeds, relay: dict, rho_half_r: float, ramp: float =
         ev2.append(float(pca.cumulative_variance[min(1, pca.eigenvalues.size - 1)]))
     n = len(seeds)
     if cfg.training == "same-run":
-        res = [run_experiments(["F1a", "F1b"], [sd, sd], s, ramp=ramp) for sd in seeds]
-        sums = {"F1a": [summarize(r, 0) for r in res], "F1b": [summarize(r, 1) for r in res]}
+        pairs = [run_experiments(["F1a", "F1b"], [sd, sd], s, ramp=ramp) for sd in seeds]
+        sums = {"F1a": [summarize(r, 0) for r in pairs], "F1b": [summarize(r, 1) for r in pairs]}
     else:
         res = run_experiments(["F1a"] * n + ["F1b"] * n, list(seeds) * 2, s, ramp=ramp)
         sums = {"F1a": [summarize(res, i) for i in range(n)],
@@ -343,7 +344,7 @@ def relay_tuning(loop: LoopConfig) -> dict:
     tuned values are NaN and ``"error"`` says why (the relay row is then not reproduced).
     """
     Ku, Tu = ultimate_gain(loop)
-    out = {"exact_Ku": Ku, "exact_Tu": Tu}
+    out: dict[str, Any] = {"exact_Ku": Ku, "exact_Tu": Tu}
     for key, rule in (("astrom_hagglund", "modified-ziegler-nichols"),
                       ("ziegler_nichols", "ziegler-nichols")):
         try:

@@ -121,7 +121,7 @@ class ForgettingSchedule:
         """``recover`` in samples, -1 for never."""
         return -1 if self.recover is None else int(round(self.recover / self.period))
 
-    def kernel_args(self) -> tuple:
+    def kernel_args(self) -> tuple[float, float, float, float, float, int, int]:
         """``(Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)`` for the kernels."""
         return (self.period, self.tau_s, self.tau_n, self.tau_f, self.beta, self.startup_steps,
                 self.recover_steps)
@@ -195,7 +195,8 @@ class RLSResult:
     tau: np.ndarray
 
 
-def _schedule_args(f: ForgettingSchedule | float) -> tuple:
+def _schedule_args(f: ForgettingSchedule | float) -> tuple[float, float, float, float, float,
+                                                            float, int, int]:
     """``(const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)``:
     ``const_lam = 0`` selects the schedule."""
     if isinstance(f, ForgettingSchedule):
