@@ -8,7 +8,7 @@ STAMP   := $(VENV)/.installed
 # Matplotlib must pick the inline backend inside notebooks; an inherited Agg loses every figure.
 unexport MPLBACKEND
 
-.PHONY: install test unit nbval book pdf bench notebooks mutate clean
+.PHONY: install test lint unit nbval book pdf bench notebooks mutate clean
 
 install: $(STAMP)
 
@@ -25,7 +25,13 @@ unit: $(STAMP)
 nbval: $(STAMP)
 	$(BIN)/python -m pytest -q --nbval --nbval-sanitize-with nbval_sanitize.cfg -p no:cacheprovider book
 
-test: unit nbval
+# Lint and format (ruff, configured in pyproject.toml) and static types of the package (mypy).
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy fdi_repro
+
+test: lint unit nbval
 
 book: $(STAMP)
 	$(BIN)/jupyter-book build . -W --keep-going

@@ -26,8 +26,7 @@ def page_text(module: str) -> str:
     """reStructuredText of the reference page of ``fdi_repro.<module>``."""
     name = f"{PACKAGE}.{module}"
     title = f"``{name}``"
-    return (f"{MARKER}\n\n{title}\n{'=' * len(title)}\n\n"
-            f".. automodule:: {name}\n   :members:\n")
+    return f"{MARKER}\n\n{title}\n{'=' * len(title)}\n\n.. automodule:: {name}\n   :members:\n"
 
 
 def write_api_pages(app, config) -> None:

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -89,8 +88,9 @@ print(t1 - t0, t2 - t1)
 def first_call(cache_dir: str) -> tuple[float, float]:
     """(import, first setup + diagnosis) seconds of a fresh process with this numba cache."""
     env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", FIRST_CALL], env=env, capture_output=True,
-                         text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", FIRST_CALL], env=env, capture_output=True, text=True, check=True
+    )
     imp, run = (float(x) for x in out.stdout.split())
     return imp, run
 
@@ -98,13 +98,16 @@ def first_call(cache_dir: str) -> tuple[float, float]:
 def montecarlo(runs: int, cache_dir: str) -> tuple[float, float, float]:
     """(wall s of the command, its own elapsed s, peak RSS MB) of ``fdi-repro montecarlo``."""
     with tempfile.TemporaryDirectory() as d:
-        code = ("import resource, sys, time; from fdi_repro.cli import main; t = time.perf_counter(); "
-                f"rc = main(['montecarlo', '--runs', '{runs}', '--out', {d!r}, '--quiet', "
-                "'--no-plots']); print('WALL', time.perf_counter() - t); "
-                "print('RSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)")
+        code = (
+            "import resource, sys, time; from fdi_repro.cli import main; t = time.perf_counter(); "
+            f"rc = main(['montecarlo', '--runs', '{runs}', '--out', {d!r}, '--quiet', "
+            "'--no-plots']); print('WALL', time.perf_counter() - t); "
+            "print('RSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)"
+        )
         env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                             text=True, check=True, cwd=d)
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True, cwd=d
+        )
         wall = float(next(x for x in out.stdout.splitlines() if x.startswith("WALL")).split()[1])
         rss = float(next(x for x in out.stdout.splitlines() if x.startswith("RSS")).split()[1])
         with open(Path(d) / "summary.json") as fh:
@@ -122,14 +125,22 @@ def main() -> None:
 
     def row(name, value, unit, target, better="lower"):
         ratio = value / target if better == "lower" else target / value
-        rows.append({"measure": name, "value": value, "unit": unit, "target": target,
-                     "ratio_to_target": ratio, "met": bool(ratio <= 1.0)})
+        rows.append(
+            {
+                "measure": name,
+                "value": value,
+                "unit": unit,
+                "target": target,
+                "ratio_to_target": ratio,
+                "met": bool(ratio <= 1.0),
+            }
+        )
 
     with tempfile.TemporaryDirectory() as cache:
         imp_c, cold = first_call(cache)
         imp_w, warm = first_call(cache)
         s = setup()
-        pipeline(s, 2)                                # compiled and cached in this process
+        pipeline(s, 2)  # compiled and cached in this process
         p1 = best_of(lambda: pipeline(s, 1), 5 * rep)
         p1000 = best_of(lambda: pipeline(s, 1000), max(2, rep // 2))
         numba.set_num_threads(1)
@@ -139,7 +150,7 @@ def main() -> None:
         Phi = regressor_matrix(rec.y, rec.r, ORDER)
         rls(Phi[:2], rec.y[:2], start=ORDER.start)
         fp, t_rls = 0.0, np.inf
-        for _ in range(3):                             # interleaved: noise hits both alike
+        for _ in range(3):  # interleaved: noise hits both alike
             fp = max(fp, filterpy_rate())
             t_rls = min(t_rls, best_of(lambda: rls(Phi, rec.y, start=ORDER.start), 1))
         rate = 1000 * (rec.y.shape[1] - ORDER.start) / t_rls
@@ -150,30 +161,55 @@ def main() -> None:
     row(f"1000 pipeline runs, {numba.config.NUMBA_NUM_THREADS} threads", p1000, "s", 0.3)
     row("first call, fresh process, cache warm (setup + 1 run)", warm, "s", 1.0)
     row("first call, fresh process, cache cold (compile + run)", cold, "s", 15.0)
-    row(f"fdi-repro montecarlo --runs {mc_runs} (15 x {mc_runs} runs, every variant)",
-        mc_wall * (1000 / mc_runs), "s", 20.0)
+    row(
+        f"fdi-repro montecarlo --runs {mc_runs} (15 x {mc_runs} runs, every variant)",
+        mc_wall * (1000 / mc_runs),
+        "s",
+        20.0,
+    )
     row(f"peak memory of that Monte Carlo ({mc_runs} runs/scenario)", mc_rss, "MB", 1024.0)
     row("VFF-RLS batched / filterpy per-step (x)", rate / fp, "x", 500.0, better="higher")
 
-    print(f"machine: {os.cpu_count()} cores, numba threads {numba.config.NUMBA_NUM_THREADS}, "
-          f"load average {os.getloadavg()[0]:.2f}")
-    print(f"1000 runs on 1 thread: {p1000_1:.3f} s (speed-up with all threads "
-          f"{p1000_1 / p1000:.2f}x); import of the package {imp_w:.2f} s (cold {imp_c:.2f} s)")
-    print(f"filterpy per-step VFF-RLS: {fp:,.0f} samples/s; compiled VFF-RLS (1000 runs): "
-          f"{rate:,.0f} samples/s")
-    print(f"Monte Carlo: command {mc_wall:.1f} s, of which the runs {mc_elapsed:.1f} s "
-          f"(the rest: off-line set-up and writing); row scaled to 1000 runs when --quick")
+    print(
+        f"machine: {os.cpu_count()} cores, numba threads {numba.config.NUMBA_NUM_THREADS}, "
+        f"load average {os.getloadavg()[0]:.2f}"
+    )
+    print(
+        f"1000 runs on 1 thread: {p1000_1:.3f} s (speed-up with all threads "
+        f"{p1000_1 / p1000:.2f}x); import of the package {imp_w:.2f} s (cold {imp_c:.2f} s)"
+    )
+    print(
+        f"filterpy per-step VFF-RLS: {fp:,.0f} samples/s; compiled VFF-RLS (1000 runs): "
+        f"{rate:,.0f} samples/s"
+    )
+    print(
+        f"Monte Carlo: command {mc_wall:.1f} s, of which the runs {mc_elapsed:.1f} s "
+        f"(the rest: off-line set-up and writing); row scaled to 1000 runs when --quick"
+    )
     print(f"{'measure':62s} {'value':>9s} {'unit':>4s} {'target':>7s} {'ratio':>6s}  met")
     for r in rows:
-        print(f"{r['measure']:62s} {r['value']:9.3f} {r['unit']:>4s} {r['target']:7.1f} "
-              f"{r['ratio_to_target']:6.2f}  {'yes' if r['met'] else 'NO'}")
+        print(
+            f"{r['measure']:62s} {r['value']:9.3f} {r['unit']:>4s} {r['target']:7.1f} "
+            f"{r['ratio_to_target']:6.2f}  {'yes' if r['met'] else 'NO'}"
+        )
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"rows": rows, "filterpy_samples_per_s": fp, "compiled_samples_per_s": rate,
-                       "pipeline_1000_one_thread_s": p1000_1, "montecarlo_command_s": mc_wall,
-                       "montecarlo_runs_s": mc_elapsed, "montecarlo_runs_per_scenario": mc_runs,
-                       "cold_first_call_s": cold, "warm_first_call_s": warm,
-                       "load_average": os.getloadavg()[0]}, fh, indent=2)
+            json.dump(
+                {
+                    "rows": rows,
+                    "filterpy_samples_per_s": fp,
+                    "compiled_samples_per_s": rate,
+                    "pipeline_1000_one_thread_s": p1000_1,
+                    "montecarlo_command_s": mc_wall,
+                    "montecarlo_runs_s": mc_elapsed,
+                    "montecarlo_runs_per_scenario": mc_runs,
+                    "cold_first_call_s": cold,
+                    "warm_first_call_s": warm,
+                    "load_average": os.getloadavg()[0],
+                },
+                fh,
+                indent=2,
+            )
 
 
 if __name__ == "__main__":

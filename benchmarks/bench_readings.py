@@ -48,29 +48,39 @@ def main(argv=None) -> int:
     for infl in ("central", "secant-0.5", "asymptotic"):
         for space in ("theta", "scaled", "scores"):
             runner.evaluate(Reading.of(influence=infl, isolation_space=space))
-    rows["isolation_reading_s"] = _row("one reading differing in its isolation only",
-                                       (time.perf_counter() - t) / 9)
+    rows["isolation_reading_s"] = _row(
+        "one reading differing in its isolation only", (time.perf_counter() - t) / 9
+    )
     t = time.perf_counter()
     for thr in ("paper-F-only", "eq7"):
         for rel in ("5", "30"):
             runner.evaluate(Reading.of(threshold=thr, release=rel))
-    rows["detection_reading_s"] = _row("one reading with its own on-line loop",
-                                       (time.perf_counter() - t) / 4)
+    rows["detection_reading_s"] = _row(
+        "one reading with its own on-line loop", (time.perf_counter() - t) / 4
+    )
     t = time.perf_counter()
     for d in ("4", "6"):
         runner.evaluate(Reading.of(delay=d))
-    rows["loop_reading_s"] = _row("one reading with its own loop and off-line model",
-                                  (time.perf_counter() - t) / 2)
+    rows["loop_reading_s"] = _row(
+        "one reading with its own loop and off-line model", (time.perf_counter() - t) / 2
+    )
     t = time.perf_counter()
-    search(range(50), ["influence", "isolation_space", "deviation", "isolate", "theta_nom"],
-           progress=False)
-    rows["chapter_design_s"] = _row("the chapter's design", time.perf_counter() - t,
-                                    TARGETS["chapter_design_s"])
+    search(
+        range(50),
+        ["influence", "isolation_space", "deviation", "isolate", "theta_nom"],
+        progress=False,
+    )
+    rows["chapter_design_s"] = _row(
+        "the chapter's design", time.perf_counter() - t, TARGETS["chapter_design_s"]
+    )
     if args.full:
         t = time.perf_counter()
         res = search(range(50), progress=False)
-        rows["full_search_s"] = _row(f"the full search ({len(res.results)} readings)",
-                                     time.perf_counter() - t, TARGETS["full_search_s"])
+        rows["full_search_s"] = _row(
+            f"the full search ({len(res.results)} readings)",
+            time.perf_counter() - t,
+            TARGETS["full_search_s"],
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=1))
     return 0

@@ -33,14 +33,15 @@ def main(argv=None):
     a = p.parse_args(argv)
     loop = LoopConfig()
     s = setup(loop)
-    model = fit_structured(simulate(loop, [s.diagnosis.training_seed]), loop,
-                           family=learn_family(loop, "R"))
+    model = fit_structured(
+        simulate(loop, [s.diagnosis.training_seed]), loop, family=learn_family(loop, "R")
+    )
     seeds = [run_seed(7, i) for i in range(a.runs)]
     K = loop.n_samples
     print(f"{a.runs} runs x {K} samples per scenario; best of {a.repeat}, interleaved")
     for name in ("nominal", "R*1.5"):
         rec = simulate(parse_scenario(name).config(loop), seeds)
-        run_structured(rec.run(0), model)                      # compile / load the kernels
+        run_structured(rec.run(0), model)  # compile / load the kernels
         best = {"paper": float("inf"), "structured": float("inf")}
         for _ in range(a.repeat):
             t0 = time.perf_counter()
@@ -50,9 +51,11 @@ def main(argv=None):
             run_structured(rec, model)
             best["structured"] = min(best["structured"], time.perf_counter() - t0)
         per = {k: 1e6 * v / (a.runs * K) for k, v in best.items()}
-        print(f"{name:>8}: paper {per['paper']:.3f} us/sample, structured "
-              f"{per['structured']:.3f} us/sample, ratio {best['structured'] / best['paper']:.2f} "
-              f"(target <= 3)")
+        print(
+            f"{name:>8}: paper {per['paper']:.3f} us/sample, structured "
+            f"{per['structured']:.3f} us/sample, ratio {best['structured'] / best['paper']:.2f} "
+            f"(target <= 3)"
+        )
     return 0
 
 

@@ -47,7 +47,9 @@ def _sibling(name: str):
     """The benchmark script ``name`` next to this one, as a module (its table helpers)."""
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location(name, Path(__file__).resolve().parent / f"{name}.py")
+    spec = importlib.util.spec_from_file_location(
+        name, Path(__file__).resolve().parent / f"{name}.py"
+    )
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
@@ -56,12 +58,26 @@ def _sibling(name: str):
 _tables = _sibling("diagnosis_tables")
 _clean, _p = _tables._clean, _tables._f
 
-SCENARIOS = ("nominal", "R*0.5", "R*0.75", "R*0.9", "R*1.1", "R*1.25", "R*1.5", "Kp*0.75",
-             "Kp*0.9", "Kp*1.1", "Kp*1.25", "J*1.5", "sensor_gain*0.9")
+SCENARIOS = (
+    "nominal",
+    "R*0.5",
+    "R*0.75",
+    "R*0.9",
+    "R*1.1",
+    "R*1.25",
+    "R*1.5",
+    "Kp*0.75",
+    "Kp*0.9",
+    "Kp*1.1",
+    "Kp*1.25",
+    "J*1.5",
+    "sensor_gain*0.9",
+)
 
 
 def separability(loop=LoopConfig(), runs=20, seed=DEFAULT_SEED):
     """KL rate R vs the closest Kp change seen from (r, y), for the R scenarios."""
+
     def theta(cfg):
         rec = simulate(replace(cfg, noise_var=0.0, duration=300.0), [99])
         return fit_arx(rec.y, rec.u, PLANT_ORDER)[0]
@@ -72,10 +88,18 @@ def separability(loop=LoopConfig(), runs=20, seed=DEFAULT_SEED):
     for name in ("R*0.5", "R*0.75", "R*0.9", "R*1.1", "R*1.25", "R*1.5"):
         sc = parse_scenario(name)
         rec = simulate(sc.config(loop), [run_seed(seed, i) for i in range(runs)])
-        rate, g = separability_rate(rec.u, theta(loop.scaled("R", sc.factor)), th0,
-                                    math.sqrt(loop.noise_var), start=kf + 120)
-        out[name] = {"rate_nats_per_sample": rate, "equivalent_kp_factor": g,
-                     "seconds_for_10_nats": 10.0 / rate * loop.Ts if rate > 0 else None}
+        rate, g = separability_rate(
+            rec.u,
+            theta(loop.scaled("R", sc.factor)),
+            th0,
+            math.sqrt(loop.noise_var),
+            start=kf + 120,
+        )
+        out[name] = {
+            "rate_nats_per_sample": rate,
+            "equivalent_kp_factor": g,
+            "seconds_for_10_nats": 10.0 / rate * loop.Ts if rate > 0 else None,
+        }
     return out
 
 
@@ -105,10 +129,13 @@ def noise_model(loop=LoopConfig(), runs=20, seed=DEFAULT_SEED):
         row = {}
         for key, e in (("arx", e_arx), ("oe", r_oe)):
             z = e / np.std(e[:, pre])
-            row[key] = {"rms_after": float(np.sqrt(np.mean(z[:, seg] ** 2))),
-                        "excess": float(np.mean(z[:, seg] ** 2) - 1.0),
-                        "lag1_correlation_before": float(np.mean(z[:, pre][:, 1:] * z[:, pre][:, :-1])
-                                                         / np.mean(z[:, pre] ** 2))}
+            row[key] = {
+                "rms_after": float(np.sqrt(np.mean(z[:, seg] ** 2))),
+                "excess": float(np.mean(z[:, seg] ** 2) - 1.0),
+                "lag1_correlation_before": float(
+                    np.mean(z[:, pre][:, 1:] * z[:, pre][:, :-1]) / np.mean(z[:, pre] ** 2)
+                ),
+            }
         out[name] = row
     return out
 
@@ -149,11 +176,16 @@ def robustness(runs, seed=DEFAULT_SEED, progress=True):
         m = fit_structured(simulate(lp, [20051]), lp, family=fam)
         cases[f"sensor noise variance x{mult:g}"] = _evaluate(m, lp, runs, seed)
         log(f"noise x{mult} done")
-    wrong = replace(loop, motor=replace(loop.motor, L=loop.motor.L * 1.1, J=loop.motor.J * 1.05,
-                                        Kf=loop.motor.Kf * 0.95))
+    wrong = replace(
+        loop,
+        motor=replace(
+            loop.motor, L=loop.motor.L * 1.1, J=loop.motor.J * 1.05, Kf=loop.motor.Kf * 0.95
+        ),
+    )
     m = replace(base, family=learn_family(wrong, "R"))
     cases["signatures from a wrong simulator (L x1.1, J x1.05, Kf x0.95)"] = _evaluate(
-        m, loop, runs, seed)
+        m, loop, runs, seed
+    )
     log("wrong simulator done")
     for ts in (1, 2, 3):
         m = fit_structured(simulate(loop, [ts]), loop, family=fam)
@@ -163,37 +195,62 @@ def robustness(runs, seed=DEFAULT_SEED, progress=True):
 
 
 def markdown(sep, cases, runs, noise=None):
-    lines = ["### What r and y alone say about R against Kp (steady state after the fault)", "",
-             "| fault | KL rate R vs closest Kp [nats/sample] | equivalent Kp factor | "
-             "time for 10 nats [s] |", "|---|---|---|---|"]
+    lines = [
+        "### What r and y alone say about R against Kp (steady state after the fault)",
+        "",
+        "| fault | KL rate R vs closest Kp [nats/sample] | equivalent Kp factor | "
+        "time for 10 nats [s] |",
+        "|---|---|---|---|",
+    ]
     for k, v in sep.items():
         t = v["seconds_for_10_nats"]
-        lines.append(f"| {k} | {v['rate_nats_per_sample']:.4g} | {v['equivalent_kp_factor']:.3f} | "
-                     f"{'–' if t is None else f'{t:.1f}'} |")
+        lines.append(
+            f"| {k} | {v['rate_nats_per_sample']:.4g} | {v['equivalent_kp_factor']:.3f} | "
+            f"{'–' if t is None else f'{t:.1f}'} |"
+        )
     if noise:
-        lines += ["", "### What the noise model buys (plant-side residual, 30-120 s after the fault)",
-                  "", "| fault | ARX one-step: rms / excess per sample | OE simulation: rms / excess "
-                  "per sample |", "|---|---|---|"]
+        lines += [
+            "",
+            "### What the noise model buys (plant-side residual, 30-120 s after the fault)",
+            "",
+            "| fault | ARX one-step: rms / excess per sample | OE simulation: rms / excess "
+            "per sample |",
+            "|---|---|---|",
+        ]
         for k, v in noise.items():
-            lines.append(f"| {k} | {v['arx']['rms_after']:.2f} / {v['arx']['excess']:.3g} | "
-                         f"{v['oe']['rms_after']:.2f} / {v['oe']['excess']:.3g} |")
-        lines.append(f"\nLag-1 correlation of the fault-free residual: ARX "
-                     f"{next(iter(noise.values()))['arx']['lag1_correlation_before']:.2f}, OE "
-                     f"{next(iter(noise.values()))['oe']['lag1_correlation_before']:.2f}.")
-    lines += ["", f"### Robustness of the structured scheme ({runs} runs per scenario)", "",
-              "| case | FA runs | worst correct 120 s (R, Kp ±25/50 %) | R*0.9 / R*1.1 correct | "
-              "Kp*0.9 / Kp*1.1 correct | J unknown / named ever | sensor gain unknown / named ever |",
-              "|---|---|---|---|---|---|---|"]
+            lines.append(
+                f"| {k} | {v['arx']['rms_after']:.2f} / {v['arx']['excess']:.3g} | "
+                f"{v['oe']['rms_after']:.2f} / {v['oe']['excess']:.3g} |"
+            )
+        lines.append(
+            f"\nLag-1 correlation of the fault-free residual: ARX "
+            f"{next(iter(noise.values()))['arx']['lag1_correlation_before']:.2f}, OE "
+            f"{next(iter(noise.values()))['oe']['lag1_correlation_before']:.2f}."
+        )
+    lines += [
+        "",
+        f"### Robustness of the structured scheme ({runs} runs per scenario)",
+        "",
+        "| case | FA runs | worst correct 120 s (R, Kp ±25/50 %) | R*0.9 / R*1.1 correct | "
+        "Kp*0.9 / Kp*1.1 correct | J unknown / named ever | sensor gain unknown / named ever |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for case, R in cases.items():
         big = [s for s in ("R*0.5", "R*0.75", "R*1.25", "R*1.5", "Kp*0.75", "Kp*1.25") if s in R]
         worst = min(big, key=lambda s: R[s]["correct_after_detection"]["value"])
+
+        def pair(a, b, key, R=R):
+            return f"{_p(R[a][key])} / {_p(R[b][key])}"
+
+        def unk(s, R=R):
+            return f"{_p(R[s]['unknown_declared'])} / {_p(R[s]['named_template'])}"
+
+        cad = "correct_after_detection"
         lines.append(
             f"| {case} | {_p(R['nominal']['false_alarms']['fraction_runs'])} | "
-            f"{_p(R[worst]['correct_after_detection'])} ({worst}) | "
-            f"{_p(R['R*0.9']['correct_after_detection'])} / {_p(R['R*1.1']['correct_after_detection'])} | "
-            f"{_p(R['Kp*0.9']['correct_after_detection'])} / {_p(R['Kp*1.1']['correct_after_detection'])} | "
-            f"{_p(R['J*1.5']['unknown_declared'])} / {_p(R['J*1.5']['named_template'])} | "
-            f"{_p(R['sensor_gain*0.9']['unknown_declared'])} / {_p(R['sensor_gain*0.9']['named_template'])} |")
+            f"{_p(R[worst][cad])} ({worst}) | {pair('R*0.9', 'R*1.1', cad)} | "
+            f"{pair('Kp*0.9', 'Kp*1.1', cad)} | {unk('J*1.5')} | {unk('sensor_gain*0.9')} |"
+        )
     return "\n".join(lines)
 
 
@@ -207,9 +264,13 @@ def main(argv=None):
     cases = robustness(a.runs)
     d = Path(a.out)
     d.mkdir(parents=True, exist_ok=True)
-    (d / "evidence.json").write_text(json.dumps(_clean({"separability": sep, "noise_model": noise,
-                                                        "robustness": cases}),
-                                                indent=1, allow_nan=False))
+    (d / "evidence.json").write_text(
+        json.dumps(
+            _clean({"separability": sep, "noise_model": noise, "robustness": cases}),
+            indent=1,
+            allow_nan=False,
+        )
+    )
     md = markdown(sep, cases, a.runs, noise)
     (d / "evidence.md").write_text(md)
     print(md)

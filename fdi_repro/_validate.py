@@ -17,8 +17,13 @@ __all__ = [
 ]
 
 
-def as_finite_array(x: ArrayLike, name: str, ndim: int | tuple[int, ...] | None = None,
-                    min_len: int | None = None, axis: int = -1) -> NDArray[np.float64]:
+def as_finite_array(
+    x: ArrayLike,
+    name: str,
+    ndim: int | tuple[int, ...] | None = None,
+    min_len: int | None = None,
+    axis: int = -1,
+) -> NDArray[np.float64]:
     """Return ``x`` as a float array, refusing NaN/inf, a wrong ``ndim`` or too few samples.
 
     Parameters
@@ -75,8 +80,9 @@ def check_int(value: object, name: str, *, minimum: int | None = None) -> int:
     return v
 
 
-def check_probability(value: object, name: str, *, open_low: bool = True,
-                      open_high: bool = True) -> float:
+def check_probability(
+    value: object, name: str, *, open_low: bool = True, open_high: bool = True
+) -> float:
     """Return ``value`` as a float in (0, 1) (ends closed when asked)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a real number, got {value!r}")
@@ -90,8 +96,9 @@ def check_probability(value: object, name: str, *, open_low: bool = True,
     return v
 
 
-def check_choices(values: str | Iterable[str], name: str, allowed: Collection[str],
-                  what: str) -> tuple[str, ...]:
+def check_choices(
+    values: str | Iterable[str], name: str, allowed: Collection[str], what: str
+) -> tuple[str, ...]:
     """Return ``values`` (one string or a sequence) as a tuple of unique members of ``allowed``.
 
     ``what`` names one item in the messages ("parameter", "variant").

@@ -29,8 +29,9 @@ from .simulation import SimRecord
 __all__ = ["settled_arm", "run_paper_settled"]
 
 
-def settled_arm(cd: ArrayLike, limit: float, window: int, earliest: int, latest: int,
-                fraction: float = 0.5) -> NDArray[np.int64]:
+def settled_arm(
+    cd: ArrayLike, limit: float, window: int, earliest: int, latest: int, fraction: float = 0.5
+) -> NDArray[np.int64]:
     """First sample of each run at which the estimator counts as settled.
 
     Parameters
@@ -75,9 +76,15 @@ def settled_arm(cd: ArrayLike, limit: float, window: int, earliest: int, latest:
     return np.minimum(arm, latest).astype(np.int64)
 
 
-def run_paper_settled(record: SimRecord, nominal: NominalModel, imx: InfluenceMatrix,
-                      cfg: DiagnosisConfig = DiagnosisConfig(), fraction: float = 0.5,
-                      latest_s: float = 160.0, scheme: str = "paper+settled-arming") -> SchemeResult:
+def run_paper_settled(
+    record: SimRecord,
+    nominal: NominalModel,
+    imx: InfluenceMatrix,
+    cfg: DiagnosisConfig = DiagnosisConfig(),
+    fraction: float = 0.5,
+    latest_s: float = 160.0,
+    scheme: str = "paper+settled-arming",
+) -> SchemeResult:
     """The paper's scheme armed per run when its estimator has settled (:func:`settled_arm`).
 
     ``latest_s`` [s]: arm at the latest then (the end of start-up plus one nominal memory
@@ -98,6 +105,13 @@ def run_paper_settled(record: SimRecord, nominal: NominalModel, imx: InfluenceMa
     an, fm, code = isolation_signals(res.theta, res.fd, res.onset, imx, nominal.pca, cfg)
     col = np.clip(np.abs(code) - 1, 0, imx.p - 1)
     mag = np.where(code != 0, np.take_along_axis(fm, col[..., None], -1)[..., 0], np.nan)
-    return SchemeResult(fd=res.fd, onset=res.onset, fi=code, magnitude=mag,
-                        names=tuple(imx.names), Ts=Ts, cost_s=time.perf_counter() - t0,
-                        scheme=scheme)
+    return SchemeResult(
+        fd=res.fd,
+        onset=res.onset,
+        fi=code,
+        magnitude=mag,
+        names=tuple(imx.names),
+        Ts=Ts,
+        cost_s=time.perf_counter() - t0,
+        scheme=scheme,
+    )

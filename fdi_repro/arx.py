@@ -23,8 +23,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_finite_array, check_int, check_positive
 
-__all__ = ["ARXOrder", "regressor_matrix", "fit_arx", "predict_arx", "simulate_arx", "arx_tf",
-           "fit_quality"]
+__all__ = [
+    "ARXOrder",
+    "regressor_matrix",
+    "fit_arx",
+    "predict_arx",
+    "simulate_arx",
+    "arx_tf",
+    "fit_quality",
+]
 
 
 @dataclass(frozen=True)
@@ -66,8 +73,9 @@ class ARXOrder:
         return tuple(f"a{i + 1}" for i in range(self.na)) + tuple(f"b{j}" for j in range(self.nb))
 
 
-def _check_io(y: ArrayLike, u: ArrayLike, order: ARXOrder,
-              min_extra: int = 1) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _check_io(
+    y: ArrayLike, u: ArrayLike, order: ARXOrder, min_extra: int = 1
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     if not isinstance(order, ARXOrder):
         raise ValueError(f"order must be an ARXOrder, got {type(order).__name__}")
     y = as_finite_array(y, "y")
@@ -76,8 +84,10 @@ def _check_io(y: ArrayLike, u: ArrayLike, order: ARXOrder,
         raise ValueError(f"y and u must have the same shape (..., K), got {y.shape} and {u.shape}")
     need = order.start + min_extra
     if y.shape[-1] < need:
-        raise ValueError(f"y is too short: ARX{(order.na, order.nb, order.nk)} needs at least "
-                         f"{need} samples, got {y.shape[-1]}")
+        raise ValueError(
+            f"y is too short: ARX{(order.na, order.nb, order.nk)} needs at least "
+            f"{need} samples, got {y.shape[-1]}"
+        )
     return y, u
 
 
@@ -108,8 +118,9 @@ def regressor_matrix(y: ArrayLike, u: ArrayLike, order: ARXOrder) -> NDArray[np.
     return Phi
 
 
-def fit_arx(y: ArrayLike, u: ArrayLike, order: ARXOrder,
-            start: int | None = None) -> NDArray[np.float64]:
+def fit_arx(
+    y: ArrayLike, u: ArrayLike, order: ARXOrder, start: int | None = None
+) -> NDArray[np.float64]:
     """Batch least-squares estimate of ``theta`` (eq. 1), one per leading batch index.
 
     Parameters
@@ -138,8 +149,9 @@ def fit_arx(y: ArrayLike, u: ArrayLike, order: ARXOrder,
     return theta.reshape(y.shape[:-1] + (m,))
 
 
-def predict_arx(theta: ArrayLike, y: ArrayLike, u: ArrayLike,
-                order: ARXOrder) -> NDArray[np.float64]:
+def predict_arx(
+    theta: ArrayLike, y: ArrayLike, u: ArrayLike, order: ARXOrder
+) -> NDArray[np.float64]:
     """One-step-ahead prediction ``y_hat(k) = phi(k)^T theta``, shape ``(..., K)``.
 
     ``theta`` may be ``(..., m)`` (one model per record) or ``(..., K, m)`` (time-varying,
@@ -155,8 +167,9 @@ def predict_arx(theta: ArrayLike, y: ArrayLike, u: ArrayLike,
     return np.einsum("...km,...m->...k", Phi, theta)
 
 
-def simulate_arx(theta: ArrayLike, u: ArrayLike, order: ARXOrder,
-                 y0: ArrayLike | None = None) -> NDArray[np.float64]:
+def simulate_arx(
+    theta: ArrayLike, u: ArrayLike, order: ARXOrder, y0: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """Free-run (noise-free) simulation of an ARX model driven by ``u``.
 
     Parameters
@@ -177,7 +190,7 @@ def simulate_arx(theta: ArrayLike, u: ArrayLike, order: ARXOrder,
     if theta.shape[0] != order.n_params:
         raise ValueError(f"theta must have {order.n_params} parameters, got {theta.shape[0]}")
     u = as_finite_array(u, "u", ndim=1, min_len=1)
-    a, b = theta[: order.na], theta[order.na:]
+    a, b = theta[: order.na], theta[order.na :]
     K = u.shape[0]
     y = np.zeros(K)
     if y0 is not None:
@@ -207,9 +220,9 @@ def arx_tf(theta: ArrayLike, order: ARXOrder, Ts: float) -> control.TransferFunc
     n = max(order.na, order.nk + order.nb - 1)
     den = np.zeros(n + 1)
     den[0] = 1.0
-    den[1: order.na + 1] = theta[: order.na]
+    den[1 : order.na + 1] = theta[: order.na]
     num = np.zeros(n + 1)
-    num[order.nk: order.nk + order.nb] = theta[order.na:]
+    num[order.nk : order.nk + order.nb] = theta[order.na :]
     return control.tf(num, den, Ts)
 
 

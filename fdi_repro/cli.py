@@ -47,40 +47,88 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _OneLineParser(prog="fdi-repro", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)
-    r = sub.add_parser("reproduce", help="run the paper's experiments and write results, figures "
-                       "and the comparison table")
+    r = sub.add_parser(
+        "reproduce",
+        help="run the paper's experiments and write results, figures and the comparison table",
+    )
     r.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default: {DEFAULT_OUT})")
-    r.add_argument("--seed", type=int, default=DEFAULT_SEED,
-                   help=f"seed of the F1a/F1b runs (default: {DEFAULT_SEED})")
-    r.add_argument("--delay", type=int, default=None,
-                   help="loop transport delay d in samples (default: 5, see the loop-delay study)")
-    r.add_argument("--threshold", choices=THRESHOLDS, default="paper",
-                   help="detection limit (default: paper = eq. 7 with F = 12.97, gain 1.2)")
-    r.add_argument("--influence", choices=[k for k, v in INFLUENCE_READINGS.items()
-                                           if not v.depends_on_fault],
-                   default="central", help="influence vectors used on-line (default: central)")
-    r.add_argument("--training", choices=("separate", "same-run"), default="separate",
-                   help="nominal PCA samples: a separate fault-free run, or the nominal region "
-                   "of the diagnosed runs (default: separate)")
-    r.add_argument("--scheme", choices=("paper", "structured"), default="paper",
-                   help="diagnosis scheme: the paper's (default), or the structured scheme of "
-                   "the chapter 'A diagnosis that works' (writes its own results and figures)")
+    r.add_argument(
+        "--seed",
+        type=int,
+        default=DEFAULT_SEED,
+        help=f"seed of the F1a/F1b runs (default: {DEFAULT_SEED})",
+    )
+    r.add_argument(
+        "--delay",
+        type=int,
+        default=None,
+        help="loop transport delay d in samples (default: 5, see the loop-delay study)",
+    )
+    r.add_argument(
+        "--threshold",
+        choices=THRESHOLDS,
+        default="paper",
+        help="detection limit (default: paper = eq. 7 with F = 12.97, gain 1.2)",
+    )
+    r.add_argument(
+        "--influence",
+        choices=[k for k, v in INFLUENCE_READINGS.items() if not v.depends_on_fault],
+        default="central",
+        help="influence vectors used on-line (default: central)",
+    )
+    r.add_argument(
+        "--training",
+        choices=("separate", "same-run"),
+        default="separate",
+        help="nominal PCA samples: a separate fault-free run, or the nominal region "
+        "of the diagnosed runs (default: separate)",
+    )
+    r.add_argument(
+        "--scheme",
+        choices=("paper", "structured"),
+        default="paper",
+        help="diagnosis scheme: the paper's (default), or the structured scheme of "
+        "the chapter 'A diagnosis that works' (writes its own results and figures)",
+    )
     m = sub.add_parser("montecarlo", help="Monte Carlo evaluation of the diagnosis scheme")
     _montecarlo_arguments(m)
     g = sub.add_parser("readings", help="search the readings of the paper over many seeds")
-    g.add_argument("--seeds", type=int, default=50,
-                   help="seeds per reading (default 50; the seeds are 0 .. N-1)")
-    g.add_argument("--out", default="fdi-repro-output/readings",
-                   help="output directory (readings.csv, readings.json, PNG plots)")
-    g.add_argument("--axes", nargs="+", default=None, metavar="AXIS[=V1,V2]",
-                   help="axes to search, each with all its values or the values given "
-                        "(default: every axis; the others stay at their default)")
-    g.add_argument("--max-factorial", type=int, default=8000,
-                   help="largest factorial stage (default 8000 readings)")
-    g.add_argument("--validation-seeds", type=int, default=None,
-                   help="fresh seeds for the finalists (default max(100, --seeds); 0: none)")
-    g.add_argument("--resume", action="store_true",
-                   help="reuse the readings completed by an interrupted search in --out")
+    g.add_argument(
+        "--seeds",
+        type=int,
+        default=50,
+        help="seeds per reading (default 50; the seeds are 0 .. N-1)",
+    )
+    g.add_argument(
+        "--out",
+        default="fdi-repro-output/readings",
+        help="output directory (readings.csv, readings.json, PNG plots)",
+    )
+    g.add_argument(
+        "--axes",
+        nargs="+",
+        default=None,
+        metavar="AXIS[=V1,V2]",
+        help="axes to search, each with all its values or the values given "
+        "(default: every axis; the others stay at their default)",
+    )
+    g.add_argument(
+        "--max-factorial",
+        type=int,
+        default=8000,
+        help="largest factorial stage (default 8000 readings)",
+    )
+    g.add_argument(
+        "--validation-seeds",
+        type=int,
+        default=None,
+        help="fresh seeds for the finalists (default max(100, --seeds); 0: none)",
+    )
+    g.add_argument(
+        "--resume",
+        action="store_true",
+        help="reuse the readings completed by an interrupted search in --out",
+    )
     g.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     g.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
@@ -116,8 +164,9 @@ def _readings(args: argparse.Namespace) -> int:
     axes = _axes_argument(args.axes)
     if axes is not None:
         try:
-            axes = check_axes({k: (AXES[k].keys if v is None else v) if k in AXES else v
-                               for k, v in axes.items()})
+            axes = check_axes(
+                {k: (AXES[k].keys if v is None else v) if k in AXES else v for k, v in axes.items()}
+            )
         except ValueError as exc:
             raise ValueError(f"--{exc}") from None
     seeds = list(range(n))
@@ -133,24 +182,37 @@ def _readings(args: argparse.Namespace) -> int:
     if args.resume and ck.exists():
         saved = json.loads(ck.read_text())
         if saved.get("meta") != json.loads(json.dumps(meta)):
-            raise ValueError(f"--resume: {ck} is from a search with other --seeds, --axes, "
-                             "--max-factorial or --validation-seeds")
+            raise ValueError(
+                f"--resume: {ck} is from a search with other --seeds, --axes, "
+                "--max-factorial or --validation-seeds"
+            )
         done = saved
-        _say(f"fdi-repro: resuming: {len(saved.get('results', {}))} readings and "
-             f"{len(saved.get('validation', {}))} validations already done")
+        _say(
+            f"fdi-repro: resuming: {len(saved.get('results', {}))} readings and "
+            f"{len(saved.get('validation', {}))} validations already done"
+        )
 
     def checkpoint(state):
         write_json(ck, {"meta": meta} | state)
 
-    res = search(seeds, axes, max_factorial=mf, validation_seeds=vseeds, done=done,
-                 progress=not args.quiet, checkpoint=checkpoint)
+    res = search(
+        seeds,
+        axes,
+        max_factorial=mf,
+        validation_seeds=vseeds,
+        done=done,
+        progress=not args.quiet,
+        checkpoint=checkpoint,
+    )
     paths = write_outputs(res, out, plots=not args.no_plots)
     best = res.best("any")
-    if best is None:                          # an empty search has no best reading
+    if best is None:  # an empty search has no best reading
         raise ValueError("no reading was evaluated (every reading was already done?)")
     dflt = res.default_candidate()
-    _say(f"{len(res.results)} readings x {len(seeds)} seeds in {res.runtime_s:.1f} s; best "
-         f"reading ({best.n_holding} paper claims on >= 80 % of seeds): {best.reading.label}")
+    _say(
+        f"{len(res.results)} readings x {len(seeds)} seeds in {res.runtime_s:.1f} s; best "
+        f"reading ({best.n_holding} paper claims on >= 80 % of seeds): {best.reading.label}"
+    )
     _say(f"default candidate ({dflt.n_holding} claims): {dflt.reading.label}")
     _say("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0
@@ -161,23 +223,48 @@ def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
     from .experiments import DEFAULT_SEED
     from .variants import VARIANTS
 
-    parser.add_argument("--runs", type=int, default=1000,
-                        help="runs per scenario (default 1000)")
-    parser.add_argument("--out", default="fdi-repro-output/montecarlo",
-                        help="output directory (runs.csv, summary.json, PNG plots)")
-    parser.add_argument("--scenarios", nargs="+", default=None, metavar="SCENARIO",
-                        help="'nominal' or PARAMETER*FACTOR, e.g. R*1.5 Kp*0.75 "
-                             "(default: nominal, R and Kp at x0.5 ... x1.5, J*1.5, sensor_gain*0.9)")
-    parser.add_argument("--variants", nargs="+", default=None, metavar="VARIANT",
-                        help=f"subset of {', '.join(VARIANTS)} (default all)")
-    parser.add_argument("--workers", type=int, default=1,
-                        help="processes (default 1: the kernels already use every core)")
-    parser.add_argument("--seed", type=int, default=DEFAULT_SEED,
-                        help=f"base seed (default {DEFAULT_SEED})")
-    parser.add_argument("--chunk-size", type=int, default=500,
-                        help="runs per chunk (peak memory ~ 1 MB per run of a chunk; default 500)")
-    parser.add_argument("--roc-window", type=float, default=120.0,
-                        help="ROC detection window after the fault [s] (default 120)")
+    parser.add_argument("--runs", type=int, default=1000, help="runs per scenario (default 1000)")
+    parser.add_argument(
+        "--out",
+        default="fdi-repro-output/montecarlo",
+        help="output directory (runs.csv, summary.json, PNG plots)",
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=None,
+        metavar="SCENARIO",
+        help="'nominal' or PARAMETER*FACTOR, e.g. R*1.5 Kp*0.75 "
+        "(default: nominal, R and Kp at x0.5 ... x1.5, J*1.5, sensor_gain*0.9)",
+    )
+    parser.add_argument(
+        "--variants",
+        nargs="+",
+        default=None,
+        metavar="VARIANT",
+        help=f"subset of {', '.join(VARIANTS)} (default all)",
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="processes (default 1: the kernels already use every core)",
+    )
+    parser.add_argument(
+        "--seed", type=int, default=DEFAULT_SEED, help=f"base seed (default {DEFAULT_SEED})"
+    )
+    parser.add_argument(
+        "--chunk-size",
+        type=int,
+        default=500,
+        help="runs per chunk (peak memory ~ 1 MB per run of a chunk; default 500)",
+    )
+    parser.add_argument(
+        "--roc-window",
+        type=float,
+        default=120.0,
+        help="ROC detection window after the fault [s] (default 120)",
+    )
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     return parser
@@ -211,12 +298,15 @@ def _montecarlo(args: argparse.Namespace) -> int:
     var = DEFAULT_VARIANTS if var is None else check_variants(var)
     roc_window = check_positive(args.roc_window, "--roc-window")
     plan = build_plan(scen, var, roc=True, roc_window=roc_window)
-    res = run_montecarlo(runs, seed=seed, workers=workers, chunk_size=chunk, plan=plan,
-                         progress=not args.quiet)
+    res = run_montecarlo(
+        runs, seed=seed, workers=workers, chunk_size=chunk, plan=plan, progress=not args.quiet
+    )
     paths = write_outputs(res, args.out, plots=not args.no_plots)
     print(headline(paths["summary"]))
-    print(f"{runs * len(plan.scenarios)} runs in {res.elapsed_s:.1f} s; wrote "
-          + ", ".join(str(p) for k, p in paths.items() if k != "summary"))
+    print(
+        f"{runs * len(plan.scenarios)} runs in {res.elapsed_s:.1f} s; wrote "
+        + ", ".join(str(p) for k, p in paths.items() if k != "summary")
+    )
     return 0
 
 
@@ -226,8 +316,8 @@ def _reproduce(args: argparse.Namespace) -> int:
     from . import figures
     from .diagnosis import DiagnosisConfig
     from .outputs import write_text
-    from .scenarios import fault_label
     from .results import comparison_markdown, dumps, reproduce
+    from .scenarios import fault_label
     from .simulation import LoopConfig
 
     if args.seed < 0:
@@ -239,8 +329,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    _say(f"fdi-repro: reproducing with seed {args.seed}, loop delay d = {loop.delay}, "
-         f"threshold '{args.threshold}', influence '{args.influence}'")
+    _say(
+        f"fdi-repro: reproducing with seed {args.seed}, loop delay d = {loop.delay}, "
+        f"threshold '{args.threshold}', influence '{args.influence}'"
+    )
     _say("  off-line: nominal PCA model and influence matrix; on-line: F1a and F1b ...")
     rep = reproduce(args.seed, loop, diag, args.influence)
     write_text(out / "results.json", dumps(rep))
@@ -274,47 +366,82 @@ def _reproduce_structured(args: argparse.Namespace, loop) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    _say(f"fdi-repro: F1a and F1b with the structured scheme, seed {args.seed}, "
-         f"loop delay d = {loop.delay}")
+    _say(
+        f"fdi-repro: F1a and F1b with the structured scheme, seed {args.seed}, "
+        f"loop delay d = {loop.delay}"
+    )
     model = fit_structured(simulate(loop.nominal(), [20051]), loop.nominal())
     cfgs = [experiment_config(n, loop) for n in ("F1a", "F1b")]
     rec = simulate(cfgs, [args.seed, args.seed])
     res = run_structured(rec, model)
     sig = structured_signals(rec, model)
-    K = rec.y.shape[1]
     kf = np.array([c.fault_step(c.faults[0]) for c in cfgs])
-    m = run_metrics(res.onset, res.fd, kf, int(round(model.config.arm / rec.Ts)), rec.Ts,
-                    model.names, np.array([1, -1]), np.array([0.5, -0.5]), fi=res.fi,
-                    magnitude_tail=res.magnitude[:, -int(round(30.0 / rec.Ts)):])
+    m = run_metrics(
+        res.onset,
+        res.fd,
+        kf,
+        int(round(model.config.arm / rec.Ts)),
+        rec.Ts,
+        model.names,
+        np.array([1, -1]),
+        np.array([0.5, -0.5]),
+        fi=res.fi,
+        magnitude_tail=res.magnitude[:, -int(round(30.0 / rec.Ts)) :],
+    )
     runs = {}
-    lines = ["# The paper's faults diagnosed by the structured scheme "
-             f"(seed {args.seed}, loop delay d = {loop.delay})", "",
-             "| fault | quantity | paper (its own scheme) | structured scheme |", "|---|---|---|---|"]
+    lines = [
+        "# The paper's faults diagnosed by the structured scheme "
+        f"(seed {args.seed}, loop delay d = {loop.delay})",
+        "",
+        "| fault | quantity | paper (its own scheme) | structured scheme |",
+        "|---|---|---|---|",
+    ]
     for j, name in enumerate(("F1a", "F1b")):
         d = {k: (v[j].item() if hasattr(v[j], "item") else v[j]) for k, v in m.items()}
         runs[name] = d
         p = PAPER[name]
         want = "R+" if name == "F1a" else "R-"
-        lines += [f"| {name} | detection delay | {p['detection_delay_s']:g} s | "
-                  f"{d['detection_delay_s']:.1f} s |",
-                  f"| {name} | isolated (120 s after detection) | {want}, within 1 s | "
-                  f"{d['label_120s']} |",
-                  f"| {name} | time from the fault to a held correct isolation | – | "
-                  + ("never" if not np.isfinite(d["held_isolation_s"]) else
-                     f"{d['held_isolation_s']:.1f} s") + " |",
-                  f"| {name} | estimated magnitude | "
-                  + (f"about {p['fault_magnitude']:g}" if "fault_magnitude" in p else "–")
-                  + f" (true {p['true_magnitude']:g}) | {d['magnitude']:+.3f} |"]
-        fig_structured(rec, res, sig, run=j, title=f"{name} diagnosed by the structured scheme",
-                       path=out / f"fig{2 + j}_structured.png", window=(780.0, 960.0))
-    write_json(out / "results_structured.json",
-               {"seed": args.seed, "loop_delay_samples": loop.delay, "runs": runs,
-                "cusum_threshold": model.config.threshold,
-                "decision_delay_samples": model.decision_delay})
+        lines += [
+            f"| {name} | detection delay | {p['detection_delay_s']:g} s | "
+            f"{d['detection_delay_s']:.1f} s |",
+            f"| {name} | isolated (120 s after detection) | {want}, within 1 s | "
+            f"{d['label_120s']} |",
+            f"| {name} | time from the fault to a held correct isolation | – | "
+            + (
+                "never"
+                if not np.isfinite(d["held_isolation_s"])
+                else f"{d['held_isolation_s']:.1f} s"
+            )
+            + " |",
+            f"| {name} | estimated magnitude | "
+            + (f"about {p['fault_magnitude']:g}" if "fault_magnitude" in p else "–")
+            + f" (true {p['true_magnitude']:g}) | {d['magnitude']:+.3f} |",
+        ]
+        fig_structured(
+            rec,
+            res,
+            sig,
+            run=j,
+            title=f"{name} diagnosed by the structured scheme",
+            path=out / f"fig{2 + j}_structured.png",
+            window=(780.0, 960.0),
+        )
+    write_json(
+        out / "results_structured.json",
+        {
+            "seed": args.seed,
+            "loop_delay_samples": loop.delay,
+            "runs": runs,
+            "cusum_threshold": model.config.threshold,
+            "decision_delay_samples": model.decision_delay,
+        },
+    )
     write_text(out / "comparison_structured.md", "\n".join(lines) + "\n")
     for name, d in runs.items():
-        _say(f"  {name}: detection delay {d['detection_delay_s']:.1f} s, "
-             f"isolated {d['label_120s']} 120 s after detection")
+        _say(
+            f"  {name}: detection delay {d['detection_delay_s']:.1f} s, "
+            f"isolated {d['label_120s']} 120 s after detection"
+        )
     _say(f"fdi-repro: done in {time.perf_counter() - t0:.1f} s; outputs in {out}/")
     return 0
 

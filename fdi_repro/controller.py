@@ -67,7 +67,9 @@ class PIController:
         if not (np.isfinite(self.u_min) and np.isfinite(self.u_max) and self.u_min < self.u_max):
             raise ValueError(f"u_min must be < u_max (finite), got {self.u_min!r}, {self.u_max!r}")
         if self.antiwindup not in ANTIWINDUP_SCHEMES:
-            raise ValueError(f"antiwindup must be one of {ANTIWINDUP_SCHEMES}, got {self.antiwindup!r}")
+            raise ValueError(
+                f"antiwindup must be one of {ANTIWINDUP_SCHEMES}, got {self.antiwindup!r}"
+            )
 
     @property
     def tracking_time(self) -> float:
@@ -75,9 +77,16 @@ class PIController:
         return self.Ti if self.Tt is None else self.Tt
 
 
-def pi_step(e: ArrayLike, integ: NDArray[np.float64], Kp: ArrayLike, ki: ArrayLike,
-            kt: ArrayLike, u_min: float, u_max: float,
-            scheme: AntiWindup) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def pi_step(
+    e: ArrayLike,
+    integ: NDArray[np.float64],
+    Kp: ArrayLike,
+    ki: ArrayLike,
+    kt: ArrayLike,
+    u_min: float,
+    u_max: float,
+    scheme: AntiWindup,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """One sample of the PI law for a batch of runs (the simulator's compiled step).
 
     Parameters
@@ -106,8 +115,13 @@ def pi_step(e: ArrayLike, integ: NDArray[np.float64], Kp: ArrayLike, ki: ArrayLi
     if scheme not in ANTIWINDUP_SCHEMES:
         raise ValueError(f"scheme must be one of {ANTIWINDUP_SCHEMES}, got {scheme!r}")
     e = as_finite_array(e, "e", ndim=1)
-    if not (isinstance(integ, np.ndarray) and integ.dtype == np.float64 and integ.shape == e.shape
-            and integ.flags.c_contiguous and integ.flags.writeable):
+    if not (
+        isinstance(integ, np.ndarray)
+        and integ.dtype == np.float64
+        and integ.shape == e.shape
+        and integ.flags.c_contiguous
+        and integ.flags.writeable
+    ):
         raise ValueError(f"integ must be a writeable contiguous float64 array of shape {e.shape}")
     if not np.all(np.isfinite(integ)):
         raise ValueError("integ contains NaN or inf")
@@ -121,8 +135,9 @@ def pi_step(e: ArrayLike, integ: NDArray[np.float64], Kp: ArrayLike, ki: ArrayLi
     if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
         raise ValueError(f"u_min must be < u_max (finite), got {u_min!r}, {u_max!r}")
     u = np.empty(n)
-    kernels.pi_rows(e, integ, coeffs[0], coeffs[1], coeffs[2], lo, hi,
-                    ANTIWINDUP_SCHEMES.index(scheme), u)
+    kernels.pi_rows(
+        e, integ, coeffs[0], coeffs[1], coeffs[2], lo, hi, ANTIWINDUP_SCHEMES.index(scheme), u
+    )
     return u, integ
 
 

@@ -86,8 +86,7 @@ def window_centroids(scores: ArrayLike, L: int) -> tuple[np.ndarray, np.ndarray]
     return cent.reshape(arr.shape), valid
 
 
-def centroid_statistic(model: PCAModel, theta: ArrayLike,
-                       L: int) -> tuple[np.ndarray, np.ndarray]:
+def centroid_statistic(model: PCAModel, theta: ArrayLike, L: int) -> tuple[np.ndarray, np.ndarray]:
     """Off-line centroid statistic ``cd(k)`` of a parameter trajectory.
 
     Parameters
@@ -123,8 +122,9 @@ def centroid_statistic(model: PCAModel, theta: ArrayLike,
     return model.t2_from_scores(cent), valid
 
 
-def alarm_sequence(cd: ArrayLike, limit: float, valid: ArrayLike | None = None,
-                   rearm: int = 1) -> tuple[np.ndarray, np.ndarray]:
+def alarm_sequence(
+    cd: ArrayLike, limit: float, valid: ArrayLike | None = None, rearm: int = 1
+) -> tuple[np.ndarray, np.ndarray]:
     """Detection signal and onsets from a ``cd`` sequence (same logic as :class:`WindowDetector`).
 
     Parameters
@@ -193,8 +193,12 @@ def latch(exceed: ArrayLike, counted: ArrayLike, rearm: int = 1) -> np.ndarray:
     rearm = check_int(rearm, "rearm", minimum=1)
     K = ex.shape[-1]
     onset = np.zeros((ex.size // K, K) if K else (0, 0), dtype=bool)
-    kernels.alarm_series(np.ascontiguousarray(ex.reshape(onset.shape)),
-                         np.ascontiguousarray(ok.reshape(onset.shape)), rearm, onset)
+    kernels.alarm_series(
+        np.ascontiguousarray(ex.reshape(onset.shape)),
+        np.ascontiguousarray(ok.reshape(onset.shape)),
+        rearm,
+        onset,
+    )
     return onset.reshape(ex.shape)
 
 
@@ -237,15 +241,16 @@ class WindowDetector:
       pushes, so round-off does not accumulate over long runs.
     """
 
-    def __init__(self, model: PCAModel, limit: float, window: int = 15, n_runs: int = 1,
-                 rearm: int = 1) -> None:
+    def __init__(
+        self, model: PCAModel, limit: float, window: int = 15, n_runs: int = 1, rearm: int = 1
+    ) -> None:
         self._model = _check_model(model)
         self._limit = check_positive(limit, "limit")
         self._L = _check_window(window, "window")
         self._N = check_int(n_runs, "n_runs", minimum=1)
         self._rearm = check_int(rearm, "rearm", minimum=1)
         a = model.n_components
-        self._P = np.ascontiguousarray(model.loadings)            # (m, a)
+        self._P = np.ascontiguousarray(model.loadings)  # (m, a)
         self._mean = np.ascontiguousarray(model.mean)
         self._inv_scale = 1.0 / model.scale
         self._inv_lam = 1.0 / model.eigenvalues[:a]
@@ -320,12 +325,15 @@ class WindowDetector:
             return np.ones(self._N, dtype=bool)
         arr = np.asarray(mask)
         if arr.shape != (self._N,) or arr.dtype != bool:
-            raise ValueError(f"{name} must be a bool array of shape ({self._N},), "
-                             f"got dtype {arr.dtype} shape {arr.shape}")
+            raise ValueError(
+                f"{name} must be a bool array of shape ({self._N},), "
+                f"got dtype {arr.dtype} shape {arr.shape}"
+            )
         return arr
 
-    def step(self, theta: ArrayLike,
-             active: ArrayLike | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def step(
+        self, theta: ArrayLike, active: ArrayLike | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Push one parameter vector per run and test the window centroid.
 
         Parameters
@@ -357,8 +365,24 @@ class WindowDetector:
         cd = np.empty(self._N)
         fd = np.empty(self._N, dtype=bool)
         onset = np.empty(self._N, dtype=bool)
-        kernels.detector_rows(x, np.ascontiguousarray(act), self._mean, self._inv_scale,
-                              self._P, self._inv_lam, self._limit, self._rearm, self._ring,
-                              self._sums, self._pos, self._count, self._pushes, self._armed,
-                              self._below, cd, fd, onset)
+        kernels.detector_rows(
+            x,
+            np.ascontiguousarray(act),
+            self._mean,
+            self._inv_scale,
+            self._P,
+            self._inv_lam,
+            self._limit,
+            self._rearm,
+            self._ring,
+            self._sums,
+            self._pos,
+            self._count,
+            self._pushes,
+            self._armed,
+            self._below,
+            cd,
+            fd,
+            onset,
+        )
         return cd, fd, onset

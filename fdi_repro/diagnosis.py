@@ -44,15 +44,38 @@ from . import kernels
 from ._validate import check_int, check_positive, check_probability
 from .arx import ARXOrder
 from .isolation import InfluenceMatrix
-from .pca import (PCAModel, fit_pca, t2_limit, t2_limit_chi2, t2_limit_mean, t2_limit_paper,
-                  t2_limit_window)
+from .pca import (
+    PCAModel,
+    fit_pca,
+    t2_limit,
+    t2_limit_chi2,
+    t2_limit_mean,
+    t2_limit_paper,
+    t2_limit_window,
+)
 from .rls import ForgettingSchedule, _schedule_args
 from .simulation import SimRecord
 
-__all__ = ["THRESHOLDS", "ISOLATION_SPACES", "DEVIATIONS", "ISOLATE_WHEN", "ThresholdMode",
-           "IsolationSpace", "Deviation", "IsolateWhen", "DiagnosisConfig", "NominalModel",
-           "DiagnosisResult", "train_nominal", "threshold", "diagnose", "online_arx",
-           "OnlineResult", "isolation_signals", "open_loop_estimates"]
+__all__ = [
+    "THRESHOLDS",
+    "ISOLATION_SPACES",
+    "DEVIATIONS",
+    "ISOLATE_WHEN",
+    "ThresholdMode",
+    "IsolationSpace",
+    "Deviation",
+    "IsolateWhen",
+    "DiagnosisConfig",
+    "NominalModel",
+    "DiagnosisResult",
+    "train_nominal",
+    "threshold",
+    "diagnose",
+    "online_arx",
+    "OnlineResult",
+    "isolation_signals",
+    "open_loop_estimates",
+]
 
 #: Threshold modes of :func:`threshold` (a float or a callable is also accepted).
 ThresholdMode = Literal["paper", "paper-F-only", "eq7", "mean", "window", "chi2"]
@@ -176,20 +199,24 @@ class DiagnosisConfig:
         thr = self.threshold
         if isinstance(thr, str):
             if thr not in THRESHOLDS:
-                raise ValueError(f"threshold must be one of {THRESHOLDS}, a float or a callable, "
-                                 f"got {thr!r}")
+                raise ValueError(
+                    f"threshold must be one of {THRESHOLDS}, a float or a callable, got {thr!r}"
+                )
         elif isinstance(thr, (int, float, np.floating)) and not isinstance(thr, bool):
             object.__setattr__(self, "threshold", check_positive(thr, "threshold"))
         elif not callable(thr):
-            raise ValueError(f"threshold must be one of {THRESHOLDS}, a float or a callable, "
-                             f"got {thr!r}")
+            raise ValueError(
+                f"threshold must be one of {THRESHOLDS}, a float or a callable, got {thr!r}"
+            )
         check_probability(self.alpha, "alpha")
         check_positive(self.gain, "gain")
         if self.training not in ("separate", "same-run"):
             raise ValueError(f"training must be 'separate' or 'same-run', got {self.training!r}")
         t0, t1 = self.training_window
         if not (0 <= t0 < t1):
-            raise ValueError(f"training_window must be (t0, t1) with 0 <= t0 < t1, got {self.training_window}")
+            raise ValueError(
+                f"training_window must be (t0, t1) with 0 <= t0 < t1, got {self.training_window}"
+            )
         check_int(self.training_seed, "training_seed", minimum=0)
         check_int(self.rearm, "rearm", minimum=1)
         if self.isolation not in ("angle", "projection"):
@@ -199,8 +226,11 @@ class DiagnosisConfig:
             object.__setattr__(self, "arm", check_positive(self.arm, "arm", allow_zero=True))
         if self.release is not None:
             object.__setattr__(self, "release", check_positive(self.release, "release"))
-        for name, allowed in (("isolation_space", ISOLATION_SPACES), ("deviation", DEVIATIONS),
-                              ("isolate", ISOLATE_WHEN)):
+        for name, allowed in (
+            ("isolation_space", ISOLATION_SPACES),
+            ("deviation", DEVIATIONS),
+            ("isolate", ISOLATE_WHEN),
+        ):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
 
@@ -246,8 +276,13 @@ class NominalModel:
     samples: np.ndarray
 
 
-def threshold(cfg: DiagnosisConfig, a: int, n_train: int, pca: PCAModel | None = None,
-              samples: NDArray[np.float64] | None = None) -> float:
+def threshold(
+    cfg: DiagnosisConfig,
+    a: int,
+    n_train: int,
+    pca: PCAModel | None = None,
+    samples: NDArray[np.float64] | None = None,
+) -> float:
     """Detection limit on ``cd`` for ``a`` components and ``n_train`` training samples.
 
     The ``"window"`` mode also needs the nominal model ``pca`` and its contiguous training
@@ -283,12 +318,15 @@ def _window_steps(cfg: DiagnosisConfig, Ts: float, K: int) -> tuple[int, int]:
     k0 = max(int(round(t0 / Ts)), cfg.order.start)
     k1 = min(int(round(t1 / Ts)), K)
     if k1 - k0 < cfg.window:
-        raise ValueError(f"training_window {cfg.training_window} holds only {max(k1 - k0, 0)} samples")
+        raise ValueError(
+            f"training_window {cfg.training_window} holds only {max(k1 - k0, 0)} samples"
+        )
     return k0, k1
 
 
-def open_loop_estimates(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfig(),
-                        keep_from: int = 0) -> NDArray[np.float64]:
+def open_loop_estimates(
+    record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfig(), keep_from: int = 0
+) -> NDArray[np.float64]:
     """VFF-RLS estimates of ``cfg``'s ARX model with no detector (the schedule's start-up and
     nominal law only), from sample ``keep_from`` on: shape (N, K - keep_from, m).
 
@@ -299,8 +337,9 @@ def open_loop_estimates(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfi
     m = order.n_params
     N, K = record.y.shape
     if K <= order.start:
-        raise ValueError(f"record is too short: {K} samples for an ARX regressor starting at "
-                         f"{order.start}")
+        raise ValueError(
+            f"record is too short: {K} samples for an ARX regressor starting at {order.start}"
+        )
     keep_from = check_int(keep_from, "keep_from", minimum=0)
     if keep_from >= K:
         raise ValueError(f"keep_from must be < K = {K}, got {keep_from}")
@@ -308,13 +347,37 @@ def open_loop_estimates(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfi
     theta = np.empty((N, K - keep_from, m))
     no = np.zeros((0, K))
     kernels.online_series(
-        np.ascontiguousarray(record.y), np.ascontiguousarray(record.r), order.na, order.nb,
-        order.nk, order.start, np.full(N, K, dtype=np.int64), keep_from, float(cfg.p0),
-        *sched, -1, 1e8,
-        np.zeros(m), np.ones(m), np.eye(m, 1), np.ones(1), cfg.window, cfg.rearm,
-        np.array([np.inf]), np.array([np.inf]), np.zeros(1, bool), np.zeros(1, bool),
-        np.array([-1]), theta, np.zeros((0, 0, 1)), no, no.copy(), no.copy(),
-        np.empty((N, K), dtype=bool), np.empty((N, K), dtype=bool))
+        np.ascontiguousarray(record.y),
+        np.ascontiguousarray(record.r),
+        order.na,
+        order.nb,
+        order.nk,
+        order.start,
+        np.full(N, K, dtype=np.int64),
+        keep_from,
+        float(cfg.p0),
+        *sched,
+        -1,
+        1e8,
+        np.zeros(m),
+        np.ones(m),
+        np.eye(m, 1),
+        np.ones(1),
+        cfg.window,
+        cfg.rearm,
+        np.array([np.inf]),
+        np.array([np.inf]),
+        np.zeros(1, bool),
+        np.zeros(1, bool),
+        np.array([-1]),
+        theta,
+        np.zeros((0, 0, 1)),
+        no,
+        no.copy(),
+        no.copy(),
+        np.empty((N, K), dtype=bool),
+        np.empty((N, K), dtype=bool),
+    )
     return theta
 
 
@@ -427,8 +490,9 @@ class OnlineResult:
     keep_from: int
 
 
-def _group_flags(values: Sequence[bool] | NDArray[np.bool_] | None, G: int, name: str,
-                 default: bool) -> NDArray[np.bool_]:
+def _group_flags(
+    values: Sequence[bool] | NDArray[np.bool_] | None, G: int, name: str, default: bool
+) -> NDArray[np.bool_]:
     if values is None:
         return np.full(G, default)
     arr = np.asarray(values)
@@ -437,11 +501,19 @@ def _group_flags(values: Sequence[bool] | NDArray[np.bool_] | None, G: int, name
     return arr.copy()
 
 
-def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: ArrayLike,
-               q_limits: ArrayLike | None = None, arm: int | ArrayLike | None = None,
-               keep_from: int = 0, q_groups: Sequence[bool] | NDArray[np.bool_] | None = None,
-               feedback: Sequence[bool] | NDArray[np.bool_] | None = None, scores: bool = False,
-               trace: Sequence[bool] | NDArray[np.bool_] | None = None) -> OnlineResult:
+def online_arx(
+    record: SimRecord,
+    pca: PCAModel,
+    cfg: DiagnosisConfig,
+    limits: ArrayLike,
+    q_limits: ArrayLike | None = None,
+    arm: int | ArrayLike | None = None,
+    keep_from: int = 0,
+    q_groups: Sequence[bool] | NDArray[np.bool_] | None = None,
+    feedback: Sequence[bool] | NDArray[np.bool_] | None = None,
+    scores: bool = False,
+    trace: Sequence[bool] | NDArray[np.bool_] | None = None,
+) -> OnlineResult:
     """The on-line loop of :func:`diagnose` (compiled), with stacked detection rows.
 
     Row ``g * N + i`` (group ``g`` of ``G = len(limits)``) processes run ``i`` of ``record`` with
@@ -496,8 +568,7 @@ def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: A
     if G == 0 or np.any(np.isnan(lim_g)) or np.any(lim_g <= 0):
         raise ValueError(f"limits must be a non-empty sequence of values > 0, got {limits!r}")
     try:
-        q_g = (np.full(G, np.inf) if q_limits is None
-               else np.asarray(q_limits, dtype=float).ravel())
+        q_g = np.full(G, np.inf) if q_limits is None else np.asarray(q_limits, dtype=float).ravel()
     except (TypeError, ValueError):
         raise ValueError(f"q_limits must be a sequence of numbers, got {q_limits!r}") from None
     if q_g.shape != (G,) or np.any(np.isnan(q_g)) or np.any(q_g <= 0):
@@ -514,7 +585,9 @@ def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: A
     N, K = record.y.shape
     start = order.start
     if K <= start:
-        raise ValueError(f"record is too short: {K} samples for an ARX regressor starting at {start}")
+        raise ValueError(
+            f"record is too short: {K} samples for an ARX regressor starting at {start}"
+        )
     if arm is None:
         arm_runs = np.full(N, cfg.arm_step(Ts), dtype=np.int64)
     elif np.ndim(arm) == 0:
@@ -522,8 +595,9 @@ def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: A
     else:
         arm_runs = np.asarray(arm)
         if arm_runs.shape != (N,) or arm_runs.dtype.kind not in "iu" or np.any(arm_runs < start):
-            raise ValueError(f"arm must be an int >= {start} or {N} such ints (one per run), "
-                             f"got {arm!r}")
+            raise ValueError(
+                f"arm must be an int >= {start} or {N} such ints (one per run), got {arm!r}"
+            )
         arm_runs = arm_runs.astype(np.int64)
     keep_from = check_int(keep_from, "keep_from", minimum=0)
     if keep_from >= K:
@@ -540,18 +614,52 @@ def online_arx(record: SimRecord, pca: PCAModel, cfg: DiagnosisConfig, limits: A
     fd = np.empty((R, K), dtype=bool)
     onset = np.empty((R, K), dtype=bool)
     kernels.online_series(
-        np.ascontiguousarray(record.y), np.ascontiguousarray(record.r), order.na, order.nb,
-        order.nk, start, arm_runs, keep_from, float(cfg.p0), *sched,
-        cfg.release_steps(Ts), 1e8, np.ascontiguousarray(pca.mean),
-        1.0 / pca.scale, np.ascontiguousarray(pca.loadings),
-        1.0 / pca.eigenvalues[:a], cfg.window, cfg.rearm, lim_g, q_g, qg, fb_g, trace_idx,
-        theta, sc, cd, q, tau, fd, onset)
-    return OnlineResult(theta=theta, scores=sc if scores else None, cd=cd, q=q, fd=fd,
-                        onset=onset, tau=tau, keep_from=keep_from)
+        np.ascontiguousarray(record.y),
+        np.ascontiguousarray(record.r),
+        order.na,
+        order.nb,
+        order.nk,
+        start,
+        arm_runs,
+        keep_from,
+        float(cfg.p0),
+        *sched,
+        cfg.release_steps(Ts),
+        1e8,
+        np.ascontiguousarray(pca.mean),
+        1.0 / pca.scale,
+        np.ascontiguousarray(pca.loadings),
+        1.0 / pca.eigenvalues[:a],
+        cfg.window,
+        cfg.rearm,
+        lim_g,
+        q_g,
+        qg,
+        fb_g,
+        trace_idx,
+        theta,
+        sc,
+        cd,
+        q,
+        tau,
+        fd,
+        onset,
+    )
+    return OnlineResult(
+        theta=theta,
+        scores=sc if scores else None,
+        cd=cd,
+        q=q,
+        fd=fd,
+        onset=onset,
+        tau=tau,
+        keep_from=keep_from,
+    )
 
 
 def _space(cfg: DiagnosisConfig, pca: PCAModel, m: int) -> np.ndarray:
-    """Linear map ``T`` (m2, m) of the isolation space (``I``, ``diag(1/sigma)``, ``P^T diag(1/sigma)``)."""
+    """Linear map ``T`` (m2, m) of the isolation space: ``I``, ``diag(1/sigma)`` or
+    ``P^T diag(1/sigma)``."""
     if cfg.isolation_space == "theta":
         return np.eye(m)
     D = np.diag(1.0 / pca.scale)
@@ -560,10 +668,16 @@ def _space(cfg: DiagnosisConfig, pca: PCAModel, m: int) -> np.ndarray:
     return np.ascontiguousarray(pca.loadings.T @ D)
 
 
-def isolation_signals(theta: np.ndarray, fd: np.ndarray, onset: np.ndarray, imx: InfluenceMatrix,
-                      pca: PCAModel, cfg: DiagnosisConfig, record_from: int = 0,
-                      prior_onset: np.ndarray | None = None
-                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def isolation_signals(
+    theta: np.ndarray,
+    fd: np.ndarray,
+    onset: np.ndarray,
+    imx: InfluenceMatrix,
+    pca: PCAModel,
+    cfg: DiagnosisConfig,
+    record_from: int = 0,
+    prior_onset: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The isolation pass of :func:`diagnose` over given estimates (compiled).
 
     Parameters
@@ -596,22 +710,28 @@ def isolation_signals(theta: np.ndarray, fd: np.ndarray, onset: np.ndarray, imx:
         raise ValueError("imx must be an InfluenceMatrix with theta_nom")
     N, K, m = theta.shape
     if imx.m != m or fd.shape != (N, K) or onset.shape != (N, K):
-        raise ValueError(f"theta (N, K, m) = {theta.shape}, fd/onset (N, K) and imx (m rows) "
-                         f"must agree, got {fd.shape}, {onset.shape}, m = {imx.m}")
+        raise ValueError(
+            f"theta (N, K, m) = {theta.shape}, fd/onset (N, K) and imx (m rows) "
+            f"must agree, got {fd.shape}, {onset.shape}, m = {imx.m}"
+        )
     T = _space(cfg, pca, m)
     W = T @ imx.Omega
     norms = np.linalg.norm(W, axis=0)
     if np.any(norms == 0):
-        raise ValueError("imx: an influence vector vanishes in the isolation space "
-                         f"{cfg.isolation_space!r}")
+        raise ValueError(
+            f"imx: an influence vector vanishes in the isolation space {cfg.isolation_space!r}"
+        )
     if cfg.isolate == "alarm":
         active = fd
     else:
         active = np.logical_or.accumulate(onset, axis=1)
         if prior_onset is not None:
             active = active | np.asarray(prior_onset, dtype=bool).reshape(N, 1)
-    dev = {"sample": kernels.DEV_SAMPLE, "window": kernels.DEV_WINDOW,
-           "since-onset": kernels.DEV_SINCE_ONSET}[cfg.deviation]
+    dev = {
+        "sample": kernels.DEV_SAMPLE,
+        "window": kernels.DEV_WINDOW,
+        "since-onset": kernels.DEV_SINCE_ONSET,
+    }[cfg.deviation]
     p = imx.p
     record_from = check_int(record_from, "record_from", minimum=0)
     if record_from >= K:
@@ -619,15 +739,32 @@ def isolation_signals(theta: np.ndarray, fd: np.ndarray, onset: np.ndarray, imx:
     an = np.empty((N, K - record_from, p))
     fm = np.empty((N, K - record_from, p))
     fi = np.empty((N, K), dtype=np.int64)
-    kernels.isolate_series(np.ascontiguousarray(theta), np.ascontiguousarray(imx.theta_nom), T,
-                           cfg.isolation_space == "theta", np.ascontiguousarray(W / norms), norms, np.ones(p),
-                           np.ascontiguousarray(active), np.ascontiguousarray(onset), dev,
-                           cfg.window, record_from, an, fm, fi)
+    kernels.isolate_series(
+        np.ascontiguousarray(theta),
+        np.ascontiguousarray(imx.theta_nom),
+        T,
+        cfg.isolation_space == "theta",
+        np.ascontiguousarray(W / norms),
+        norms,
+        np.ones(p),
+        np.ascontiguousarray(active),
+        np.ascontiguousarray(onset),
+        dev,
+        cfg.window,
+        record_from,
+        an,
+        fm,
+        fi,
+    )
     return an, fm, fi
 
 
-def diagnose(record: SimRecord, nominal: NominalModel, imx: InfluenceMatrix,
-             cfg: DiagnosisConfig = DiagnosisConfig()) -> DiagnosisResult:
+def diagnose(
+    record: SimRecord,
+    nominal: NominalModel,
+    imx: InfluenceMatrix,
+    cfg: DiagnosisConfig = DiagnosisConfig(),
+) -> DiagnosisResult:
     """Run the on-line diagnosis loop over simulated records (batched over runs, compiled).
 
     Parameters
@@ -655,9 +792,21 @@ def diagnose(record: SimRecord, nominal: NominalModel, imx: InfluenceMatrix,
     if imx.m != m or nominal.pca.n_features != m:
         raise ValueError(f"imx and nominal must have m = {m} parameters")
     loop = online_arx(record, nominal.pca, cfg, [nominal.limit], scores=True)
-    assert loop.scores is not None      # asked for (scores=True)
+    assert loop.scores is not None  # asked for (scores=True)
     imx = InfluenceMatrix(imx.Omega, imx.names, nominal.theta_nom)
     an, fm, fi = isolation_signals(loop.theta, loop.fd, loop.onset, imx, nominal.pca, cfg)
-    return DiagnosisResult(record=record, theta=loop.theta, tau=loop.tau, scores=loop.scores,
-                           cd=loop.cd, fd=loop.fd, onset=loop.onset, an=an, fm=fm, fi=fi,
-                           nominal=nominal, imx=imx, config=cfg)
+    return DiagnosisResult(
+        record=record,
+        theta=loop.theta,
+        tau=loop.tau,
+        scores=loop.scores,
+        cd=loop.cd,
+        fd=loop.fd,
+        onset=loop.onset,
+        an=an,
+        fm=fm,
+        fi=fi,
+        nominal=nominal,
+        imx=imx,
+        config=cfg,
+    )

@@ -47,12 +47,23 @@ TARGETS = {
 def fraction(k: int, n: int) -> dict[str, Any]:
     """``{"value", "k", "n", "low", "high"}`` of a fraction with its 95 % Wilson interval."""
     lo, hi = M.wilson_interval(int(k), int(n))
-    return {"value": (k / n) if n else float("nan"), "k": int(k), "n": int(n), "low": lo,
-            "high": hi}
+    return {
+        "value": (k / n) if n else float("nan"),
+        "k": int(k),
+        "n": int(n),
+        "low": lo,
+        "high": hi,
+    }
 
 
-def evaluate_scenario(result: SchemeResult, parameter: str | None, factor: float,
-                      fault_step: int, arm_step: int, horizon_s: float = 120.0) -> dict[str, Any]:
+def evaluate_scenario(
+    result: SchemeResult,
+    parameter: str | None,
+    factor: float,
+    fault_step: int,
+    arm_step: int,
+    horizon_s: float = 120.0,
+) -> dict[str, Any]:
     """Target measures of one scenario (all runs of ``result`` share the scenario).
 
     The per-run numbers are those of :func:`fdi_repro.metrics.run_metrics` (the definitions
@@ -93,16 +104,30 @@ def evaluate_scenario(result: SchemeResult, parameter: str | None, factor: float
     true = 0
     if parameter is not None and parameter in names:
         true = (names.index(parameter) + 1) * (1 if factor > 1 else -1)
-    m = M.run_metrics(result.onset, result.fd, kf, arm_step, Ts, names, true, factor - 1.0,
-                      fi=result.fi, horizons=(horizon_s,),
-                      magnitude_tail=np.asarray(result.magnitude)[:, -1:])
+    m = M.run_metrics(
+        result.onset,
+        result.fd,
+        kf,
+        arm_step,
+        Ts,
+        names,
+        true,
+        factor - 1.0,
+        fi=result.fi,
+        horizons=(horizon_s,),
+        magnitude_tail=np.asarray(result.magnitude)[:, -1:],
+    )
     out = {"scheme": result.scheme, "n_runs": N, "parameter": parameter, "factor": factor}
     hours = float(np.sum(m["monitored_nominal_s"])) / 3600.0
     if hours > 0:
         count = int(np.sum(m["false_alarms"]))
-        out["false_alarms"] = {"count": count, "hours": hours, "per_hour": count / hours,
-                               "per_hour_ci": M.poisson_rate_interval(count, hours),
-                               "fraction_runs": fraction(int(np.sum(m["false_alarms"] > 0)), N)}
+        out["false_alarms"] = {
+            "count": count,
+            "hours": hours,
+            "per_hour": count / hours,
+            "per_hour_ci": M.poisson_rate_interval(count, hours),
+            "fraction_runs": fraction(int(np.sum(m["false_alarms"] > 0)), N),
+        }
     if parameter is None:
         return out
     delay = m["detection_delay_s"]
@@ -121,8 +146,9 @@ def evaluate_scenario(result: SchemeResult, parameter: str | None, factor: float
         out["correct_end"] = fraction(int(np.sum(np.asarray(result.fi)[:, -1] == true)), N)
         held = m["held_isolation_s"]
         out["held"] = fraction(int(np.sum(np.isfinite(held))), N)
-        out["median_time_to_held_isolation_s"] = float(np.median(np.where(np.isfinite(held),
-                                                                          held, np.inf)))
+        out["median_time_to_held_isolation_s"] = float(
+            np.median(np.where(np.isfinite(held), held, np.inf))
+        )
         out["time_to_held_isolation_s"] = M.quantile_summary(held)
         mag = np.asarray(result.magnitude)[:, -1]
         out["magnitude_median"] = float(np.nanmedian(mag)) if np.isfinite(mag).any() else None

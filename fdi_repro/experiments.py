@@ -26,9 +26,22 @@ from .metrics import run_metrics
 from .scenarios import FAULT_TIME, Scenario
 from .simulation import LoopConfig, simulate
 
-__all__ = ["FAULT_TIME", "EXPERIMENTS", "PAPER", "experiment_config", "RunSummary",
-           "summarize", "summaries_from_metrics", "Setup", "setup", "nominal_model",
-           "THETA_NOM", "run_experiments", "run_configs", "DEFAULT_SEED"]
+__all__ = [
+    "FAULT_TIME",
+    "EXPERIMENTS",
+    "PAPER",
+    "experiment_config",
+    "RunSummary",
+    "summarize",
+    "summaries_from_metrics",
+    "Setup",
+    "setup",
+    "nominal_model",
+    "THETA_NOM",
+    "run_experiments",
+    "run_configs",
+    "DEFAULT_SEED",
+]
 
 #: Seed of the book's and the command's default runs.
 DEFAULT_SEED = 7
@@ -55,17 +68,31 @@ PAPER: dict[str, Any] = {
     "Kp": 1.69,
     "Ti": 6.42,
     "arx_order": (3, 2, 6),
-    "F1a": {"detection_delay_s": 30.0, "isolation_after_detection_s": 1.0,
-            "isolated_parameter": "R", "isolated_sign": +1, "fault_magnitude": 0.6,
-            "true_magnitude": 0.5, "final_angle_deg": 0.0, "loop_stable": True},
-    "F1b": {"detection_delay_s": 2.0, "isolation_after_detection_s": 1.0,
-            "isolated_parameter": "R", "isolated_sign": -1, "final_angle_deg": 180.0,
-            "true_magnitude": -0.5, "loop_stable": False},
+    "F1a": {
+        "detection_delay_s": 30.0,
+        "isolation_after_detection_s": 1.0,
+        "isolated_parameter": "R",
+        "isolated_sign": +1,
+        "fault_magnitude": 0.6,
+        "true_magnitude": 0.5,
+        "final_angle_deg": 0.0,
+        "loop_stable": True,
+    },
+    "F1b": {
+        "detection_delay_s": 2.0,
+        "isolation_after_detection_s": 1.0,
+        "isolated_parameter": "R",
+        "isolated_sign": -1,
+        "final_angle_deg": 180.0,
+        "true_magnitude": -0.5,
+        "loop_stable": False,
+    },
 }
 
 
-def experiment_config(name: str, base: LoopConfig = LoopConfig(),
-                      fault_time: float = FAULT_TIME, ramp: float = 0.0) -> LoopConfig:
+def experiment_config(
+    name: str, base: LoopConfig = LoopConfig(), fault_time: float = FAULT_TIME, ramp: float = 0.0
+) -> LoopConfig:
     """Loop configuration of a named experiment (see :data:`EXPERIMENTS`).
 
     ``ramp`` [s] turns the abrupt fault ("R -> 1.5 R" at the fault time, the paper's) into a
@@ -140,17 +167,20 @@ def summaries_from_metrics(metrics: dict, names: Sequence[str]) -> list[RunSumma
         par = m["isolated_parameter"][i] or None
         sign = int(m["isolated_sign"][i])
         has_true = np.isfinite(float(m["magnitude"][i]))
-        out.append(RunSummary(
-            detection_delay_s=num("detection_delay_s", i),
-            false_alarms_before_fault=int(m["false_alarms"][i]),
-            isolated_parameter=par,
-            isolated_sign=sign if par else None,
-            isolation_delay_s=num("isolation_delay_s", i),
-            isolation_after_detection_s=num("isolation_after_detection_s", i),
-            fault_magnitude=num("magnitude", i) if has_true else None,
-            final_angles_deg={nm: float(m[f"angle_{nm}"][i]) for nm in names},
-            detected_fraction_after=float(m["detected_fraction_after"][i]),
-            correct_fraction=num("correct_fraction", i)))
+        out.append(
+            RunSummary(
+                detection_delay_s=num("detection_delay_s", i),
+                false_alarms_before_fault=int(m["false_alarms"][i]),
+                isolated_parameter=par,
+                isolated_sign=sign if par else None,
+                isolation_delay_s=num("isolation_delay_s", i),
+                isolation_after_detection_s=num("isolation_after_detection_s", i),
+                fault_magnitude=num("magnitude", i) if has_true else None,
+                final_angles_deg={nm: float(m[f"angle_{nm}"][i]) for nm in names},
+                detected_fraction_after=float(m["detected_fraction_after"][i]),
+                correct_fraction=num("correct_fraction", i),
+            )
+        )
     return out
 
 
@@ -174,9 +204,19 @@ def summarize(result: DiagnosisResult, run: int = 0, tail: float = 30.0) -> RunS
     else:
         kf, true, delta = K, 0, 0.0
     sl = slice(run, run + 1)
-    m = run_metrics(result.onset[sl], result.fd[sl], kf, result.config.arm_step(Ts), Ts, names,
-                    true, delta, fi=result.fi[sl], fm_tail=result.fm[sl, -ntail:],
-                    an_tail=result.an[sl, -ntail:])
+    m = run_metrics(
+        result.onset[sl],
+        result.fd[sl],
+        kf,
+        result.config.arm_step(Ts),
+        Ts,
+        names,
+        true,
+        delta,
+        fi=result.fi[sl],
+        fm_tail=result.fm[sl, -ntail:],
+        an_tail=result.an[sl, -ntail:],
+    )
     return summaries_from_metrics(m, names)[0]
 
 
@@ -215,9 +255,13 @@ class Setup:
     theta_nom: str = "rls-mean"
 
 
-def nominal_model(loop: LoopConfig = LoopConfig(), diagnosis: DiagnosisConfig = DiagnosisConfig(),
-                  nominal_record=None, theta_nom: str = "rls-mean",
-                  study: InfluenceStudy | None = None) -> NominalModel:
+def nominal_model(
+    loop: LoopConfig = LoopConfig(),
+    diagnosis: DiagnosisConfig = DiagnosisConfig(),
+    nominal_record=None,
+    theta_nom: str = "rls-mean",
+    study: InfluenceStudy | None = None,
+) -> NominalModel:
     """The nominal PCA model of :func:`setup` (trained on a fault-free run of ``loop``).
 
     Parameters
@@ -241,14 +285,23 @@ def nominal_model(loop: LoopConfig = LoopConfig(), diagnosis: DiagnosisConfig = 
     if theta_nom == "batch-ls":
         if study is None or study.theta_nom.shape != nominal.theta_nom.shape:
             raise ValueError("theta_nom='batch-ls' needs the influence study of the same order")
-        nominal = NominalModel(pca=nominal.pca, theta_nom=np.array(study.theta_nom, copy=True),
-                               limit=nominal.limit, samples=nominal.samples)
+        nominal = NominalModel(
+            pca=nominal.pca,
+            theta_nom=np.array(study.theta_nom, copy=True),
+            limit=nominal.limit,
+            samples=nominal.samples,
+        )
     return nominal
 
 
-def setup(loop: LoopConfig = LoopConfig(), diagnosis: DiagnosisConfig = DiagnosisConfig(),
-          parameters=("R", "Kp"), influence: str | InfluenceSpec = "central",
-          nominal_record=None, theta_nom: str = "rls-mean") -> Setup:
+def setup(
+    loop: LoopConfig = LoopConfig(),
+    diagnosis: DiagnosisConfig = DiagnosisConfig(),
+    parameters=("R", "Kp"),
+    influence: str | InfluenceSpec = "central",
+    nominal_record=None,
+    theta_nom: str = "rls-mean",
+) -> Setup:
     """Build the nominal PCA model (from a fault-free training run) and the influence matrices.
 
     Parameters
@@ -271,17 +324,27 @@ def setup(loop: LoopConfig = LoopConfig(), diagnosis: DiagnosisConfig = Diagnosi
     """
     spec = influence_spec(influence)
     if spec.depends_on_fault:
-        raise ValueError(f"influence {spec.label!r} depends on the fault's size: give the "
-                         "factor (e.g. 'secant-1.5') or use fdi_repro.readings")
+        raise ValueError(
+            f"influence {spec.label!r} depends on the fault's size: give the "
+            "factor (e.g. 'secant-1.5') or use fdi_repro.readings"
+        )
     nom_loop = loop.nominal()
     # the influence vectors must live in the parameter space of the on-line model
     study = influence_study(nom_loop, parameters, order=diagnosis.order)
     nominal = nominal_model(nom_loop, diagnosis, nominal_record, theta_nom, study)
-    imx = influence_for(spec, nom_loop, parameters, diagnosis.order, study,
-                        diagnosis.forgetting, diagnosis.p0)
+    imx = influence_for(
+        spec, nom_loop, parameters, diagnosis.order, study, diagnosis.forgetting, diagnosis.p0
+    )
     imx = InfluenceMatrix(imx.Omega, imx.names, nominal.theta_nom)
-    return Setup(loop=loop, diagnosis=diagnosis, nominal=nominal, influence=study, imx=imx,
-                 influence_spec=spec, theta_nom=theta_nom)
+    return Setup(
+        loop=loop,
+        diagnosis=diagnosis,
+        nominal=nominal,
+        influence=study,
+        imx=imx,
+        influence_spec=spec,
+        theta_nom=theta_nom,
+    )
 
 
 def run_experiments(names, seeds, s: Setup, ramp: float = 0.0) -> DiagnosisResult:
@@ -307,12 +370,15 @@ def run_configs(configs: Sequence[LoopConfig], seeds: Sequence[int], s: Setup) -
     The on-line part of the scheme for any fault schedule (:func:`run_experiments` is this for
     the named experiments).  ``configs`` are :class:`~fdi_repro.simulation.LoopConfig`,
     normally ``s.loop`` with a fault schedule (the off-line model in ``s`` describes ``s.loop``
-    without faults), and ``seeds`` their noise seeds, of equal lengths.  With ``s.diagnosis.training == "same-run"``
-    the nominal model is re-fitted on the pooled nominal regions of these runs.
+    without faults), and ``seeds`` their noise seeds, of equal lengths.  With
+    ``s.diagnosis.training == "same-run"`` the nominal model is re-fitted on the pooled nominal
+    regions of these runs.
     """
     configs, seeds = list(configs), list(seeds)
     if len(configs) != len(seeds):
-        raise ValueError(f"configs and seeds have mismatched lengths {len(configs)} and {len(seeds)}")
+        raise ValueError(
+            f"configs and seeds have mismatched lengths {len(configs)} and {len(seeds)}"
+        )
     rec = simulate(configs, seeds)
     nominal = s.nominal
     if s.diagnosis.training == "same-run":

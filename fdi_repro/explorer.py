@@ -30,12 +30,28 @@ from .experiments import DEFAULT_SEED, FAULT_TIME, RunSummary, Setup, run_config
 from .figures import fig_signals
 from .simulation import FAULT_PARAMETERS, LoopConfig
 
-__all__ = ["VERDICTS", "DEFAULT_INFLUENCE", "Verdict", "Exploration", "SetupCache", "explore",
-           "verdict", "ExplorerPanel", "build_panel"]
+__all__ = [
+    "VERDICTS",
+    "DEFAULT_INFLUENCE",
+    "Verdict",
+    "Exploration",
+    "SetupCache",
+    "explore",
+    "verdict",
+    "ExplorerPanel",
+    "build_panel",
+]
 
 #: Possible :attr:`Verdict.status` values (see :func:`verdict` for the rule of each).
-VERDICTS = ("isolated", "misisolated", "not isolated", "not detected", "not isolable", "no alarm",
-            "false alarm")
+VERDICTS = (
+    "isolated",
+    "misisolated",
+    "not isolated",
+    "not detected",
+    "not isolable",
+    "no alarm",
+    "false alarm",
+)
 #: The paper's influence vectors (Sec. IV.A): motor resistance and controller gain.
 DEFAULT_INFLUENCE = ("R", "Kp")
 
@@ -70,8 +86,9 @@ class Verdict:
     text: str
 
 
-def verdict(summary: RunSummary, parameter: str | None, factor: float,
-            influence: tuple[str, ...]) -> Verdict:
+def verdict(
+    summary: RunSummary, parameter: str | None, factor: float, influence: tuple[str, ...]
+) -> Verdict:
     """The verdict on one run from its summary (:func:`~fdi_repro.experiments.summarize`).
 
     The rules, in order:
@@ -100,33 +117,54 @@ def verdict(summary: RunSummary, parameter: str | None, factor: float,
         n = summary.false_alarms_before_fault
         if n == 0:
             return Verdict("no alarm", "none", isolated, "No fault, and no alarm.")
-        return Verdict("false alarm", "none", isolated,
-                       f"No fault, but {n} false alarm{'s' if n > 1 else ''} "
-                       f"(isolated at the end: {isolated}).")
+        return Verdict(
+            "false alarm",
+            "none",
+            isolated,
+            f"No fault, but {n} false alarm{'s' if n > 1 else ''} "
+            f"(isolated at the end: {isolated}).",
+        )
     expected = _label(parameter, 1 if factor > 1 else -1)
     fa = summary.false_alarms_before_fault
     before = f" ({fa} false alarm{'s' if fa > 1 else ''} before the fault)" if fa else ""
     delay = summary.detection_delay_s
     if delay is None:
-        return Verdict("not detected", expected, isolated,
-                       f"Fault {expected} not detected{before}.")
+        return Verdict(
+            "not detected", expected, isolated, f"Fault {expected} not detected{before}."
+        )
     detected = f"Fault {expected} detected after {delay:.1f} s{before}"
     if parameter not in influence:
-        return Verdict("not isolable", expected, isolated,
-                       f"{detected}; {parameter} has no influence vector, so it cannot be "
-                       f"isolated (isolated at the end: {isolated}).")
+        return Verdict(
+            "not isolable",
+            expected,
+            isolated,
+            f"{detected}; {parameter} has no influence vector, so it cannot be "
+            f"isolated (isolated at the end: {isolated}).",
+        )
     share = summary.correct_fraction or 0.0
     first = summary.isolation_after_detection_s
     first_txt = "never" if first is None else f"first {first:.1f} s after the detection"
     detail = f"{expected} named on {100 * share:.0f}\u00a0% of the detected samples, {first_txt}"
     if isolated == expected:
-        return Verdict("isolated", expected, isolated,
-                       f"{detected} and isolated: {expected} at the end of the run ({detail}).")
+        return Verdict(
+            "isolated",
+            expected,
+            isolated,
+            f"{detected} and isolated: {expected} at the end of the run ({detail}).",
+        )
     if isolated == "none":
-        return Verdict("not isolated", expected, isolated,
-                       f"{detected}, but nothing is isolated at the end of the run ({detail}).")
-    return Verdict("misisolated", expected, isolated,
-                   f"{detected} but misisolated: {isolated} at the end of the run ({detail}).")
+        return Verdict(
+            "not isolated",
+            expected,
+            isolated,
+            f"{detected}, but nothing is isolated at the end of the run ({detail}).",
+        )
+    return Verdict(
+        "misisolated",
+        expected,
+        isolated,
+        f"{detected} but misisolated: {isolated} at the end of the run ({detail}).",
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,16 +217,23 @@ class SetupCache:
         """The setup of loop delay ``delay``, threshold mode ``threshold`` and these vectors."""
         key = (delay, threshold, tuple(influence))
         if key not in self._setups:
-            self._setups[key] = setup(LoopConfig(delay=delay), DiagnosisConfig(threshold=threshold),
-                                      parameters=key[2])
+            self._setups[key] = setup(
+                LoopConfig(delay=delay), DiagnosisConfig(threshold=threshold), parameters=key[2]
+            )
         return self._setups[key]
 
 
-def explore(parameter: str | None = "R", factor: float = 1.5, fault_time: float = FAULT_TIME,
-            seed: int = DEFAULT_SEED, delay: int = LoopConfig().delay,
-            threshold: ThresholdMode = "paper",
-            influence: Sequence[str] | str = DEFAULT_INFLUENCE, *,
-            cache: SetupCache | None = None) -> Exploration:
+def explore(
+    parameter: str | None = "R",
+    factor: float = 1.5,
+    fault_time: float = FAULT_TIME,
+    seed: int = DEFAULT_SEED,
+    delay: int = LoopConfig().delay,
+    threshold: ThresholdMode = "paper",
+    influence: Sequence[str] | str = DEFAULT_INFLUENCE,
+    *,
+    cache: SetupCache | None = None,
+) -> Exploration:
     """Simulate and diagnose one run with one abrupt fault, and give the verdict on it.
 
     The defaults are the paper's fault F1a (``R -> 1.5 R`` at 840 s, Sec. III.C) with the
@@ -233,8 +278,9 @@ def explore(parameter: str | None = "R", factor: float = 1.5, fault_time: float 
     fault_time = check_positive(fault_time, "fault_time")
     loop = LoopConfig(delay=check_int(delay, "delay", minimum=0))
     if fault_time >= loop.duration:
-        raise ValueError(f"fault_time must be inside the run (< {loop.duration:g} s), "
-                         f"got {fault_time!r}")
+        raise ValueError(
+            f"fault_time must be inside the run (< {loop.duration:g} s), got {fault_time!r}"
+        )
     seed = check_int(seed, "seed", minimum=0)
     if not isinstance(threshold, str) or threshold not in THRESHOLDS:
         raise ValueError(f"threshold must be one of {THRESHOLDS}, got {threshold!r}")
@@ -245,9 +291,16 @@ def explore(parameter: str | None = "R", factor: float = 1.5, fault_time: float 
         cfg = cfg.with_fault(parameter, factor, fault_time)
     result = run_configs([cfg], [seed], s)
     summary = summarize(result, 0)
-    return Exploration(parameter=parameter, factor=factor, fault_time=fault_time, seed=seed,
-                       setup=s, result=result, summary=summary,
-                       verdict=verdict(summary, parameter, factor, influence))
+    return Exploration(
+        parameter=parameter,
+        factor=factor,
+        fault_time=fault_time,
+        seed=seed,
+        setup=s,
+        result=result,
+        summary=summary,
+        verdict=verdict(summary, parameter, factor, influence),
+    )
 
 
 # ----------------------------------------------------------------------------- the panel
@@ -284,7 +337,9 @@ class ExplorerPanel:
         # The widget view for a live notebook; a short, stable text for anything else (a static
         # page, a PDF, nbval's comparison of outputs).
         bundle = dict(self.widget._repr_mimebundle_(**kwargs))
-        bundle["text/plain"] = "Explorer panel: run the notebook (Binder, Colab, Live Code) to use it."
+        bundle["text/plain"] = (
+            "Explorer panel: run the notebook (Binder, Colab, Live Code) to use it."
+        )
         return bundle
 
 
@@ -313,26 +368,52 @@ def build_panel(cache: SetupCache | None = None, *, dpi: int = 72) -> ExplorerPa
     -------
     ExplorerPanel
     """
-    import ipywidgets as w   # the book extra: only the panel needs it
+    import ipywidgets as w  # the book extra: only the panel needs it
 
     dpi = check_int(dpi, "dpi", minimum=10)
     cache = SetupCache() if cache is None else cache
     wide = {"style": {"description_width": "9em"}, "layout": w.Layout(width="24em")}
     controls = {
-        "parameter": w.Dropdown(options=(NO_FAULT, *FAULT_PARAMETERS), value="R",
-                                description="fault parameter", **wide),
-        "factor": w.FloatSlider(value=1.5, min=0.1, max=3.0, step=0.05,
-                                description="factor", continuous_update=False, **wide),
-        "fault_time": w.FloatSlider(value=FAULT_TIME, min=60.0, max=1140.0, step=10.0,
-                                    description="fault time [s]", continuous_update=False, **wide),
-        "seed": w.BoundedIntText(value=DEFAULT_SEED, min=0, max=2**31 - 1, description="seed",
-                                 **wide),
-        "delay": w.IntSlider(value=LoopConfig().delay, min=0, max=8, description="loop delay",
-                             continuous_update=False, **wide),
-        "threshold": w.Dropdown(options=THRESHOLDS, value="paper", description="threshold",
-                                **wide),
-        "influence": w.SelectMultiple(options=FAULT_PARAMETERS, value=DEFAULT_INFLUENCE, rows=5,
-                                      description="influence vectors", **wide),
+        "parameter": w.Dropdown(
+            options=(NO_FAULT, *FAULT_PARAMETERS), value="R", description="fault parameter", **wide
+        ),
+        "factor": w.FloatSlider(
+            value=1.5,
+            min=0.1,
+            max=3.0,
+            step=0.05,
+            description="factor",
+            continuous_update=False,
+            **wide,
+        ),
+        "fault_time": w.FloatSlider(
+            value=FAULT_TIME,
+            min=60.0,
+            max=1140.0,
+            step=10.0,
+            description="fault time [s]",
+            continuous_update=False,
+            **wide,
+        ),
+        "seed": w.BoundedIntText(
+            value=DEFAULT_SEED, min=0, max=2**31 - 1, description="seed", **wide
+        ),
+        "delay": w.IntSlider(
+            value=LoopConfig().delay,
+            min=0,
+            max=8,
+            description="loop delay",
+            continuous_update=False,
+            **wide,
+        ),
+        "threshold": w.Dropdown(options=THRESHOLDS, value="paper", description="threshold", **wide),
+        "influence": w.SelectMultiple(
+            options=FAULT_PARAMETERS,
+            value=DEFAULT_INFLUENCE,
+            rows=5,
+            description="influence vectors",
+            **wide,
+        ),
     }
     verdict_box = w.HTML()
     figure = w.Image(format="png")
@@ -346,7 +427,9 @@ def build_panel(cache: SetupCache | None = None, *, dpi: int = 72) -> ExplorerPa
         except ValueError as exc:
             verdict_box.value = f"<b>Input out of range:</b> {html.escape(str(exc))}"
             return
-        verdict_box.value = f"<b>{html.escape(ex.verdict.status)}.</b> {html.escape(ex.verdict.text)}"
+        verdict_box.value = (
+            f"<b>{html.escape(ex.verdict.status)}.</b> {html.escape(ex.verdict.text)}"
+        )
         figure.value = _png(fig_signals(ex.result, 0), dpi)
 
     for c in controls.values():
@@ -355,5 +438,6 @@ def build_panel(cache: SetupCache | None = None, *, dpi: int = 72) -> ExplorerPa
     left = w.VBox([controls[k] for k in ("parameter", "factor", "fault_time", "seed")])
     right = w.VBox([controls[k] for k in ("delay", "threshold", "influence")])
     widget = w.VBox([w.HBox([left, right]), verdict_box, figure])
-    return ExplorerPanel(widget=widget, controls=controls, verdict=verdict_box, figure=figure,
-                         cache=cache)
+    return ExplorerPanel(
+        widget=widget, controls=controls, verdict=verdict_box, figure=figure, cache=cache
+    )

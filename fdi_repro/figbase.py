@@ -18,8 +18,20 @@ from matplotlib.figure import Figure
 
 from .diagnosis import DiagnosisResult
 
-__all__ = ["IV_COLORS", "FAULT_LINE", "TRUE_STYLE", "check_result", "check_run", "iv_color",
-           "true_fault", "first_detection", "arm_step", "save", "maybe_save", "set_data"]
+__all__ = [
+    "IV_COLORS",
+    "FAULT_LINE",
+    "TRUE_STYLE",
+    "check_result",
+    "check_run",
+    "iv_color",
+    "true_fault",
+    "first_detection",
+    "arm_step",
+    "save",
+    "maybe_save",
+    "set_data",
+]
 
 #: Colours of the influence vectors (imx order) in every figure.
 IV_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink")
@@ -30,7 +42,7 @@ TRUE_STYLE = dict(color="k", lw=1.2, ls=":")
 
 
 def check_result(result: Any) -> DiagnosisResult:
-    """``result`` itself if it is a :class:`~fdi_repro.diagnosis.DiagnosisResult`, else ValueError."""
+    """``result`` if it is a :class:`~fdi_repro.diagnosis.DiagnosisResult`, else ValueError."""
     if not isinstance(result, DiagnosisResult):
         raise ValueError(f"result must be a DiagnosisResult, got {type(result).__name__}")
     return result
@@ -40,8 +52,9 @@ def check_run(result: DiagnosisResult, run: Any) -> int:
     """``run`` as an int if it indexes a run of ``result`` (``0 <= run < N``), else ValueError."""
     n = result.n_runs
     if isinstance(run, bool) or not isinstance(run, numbers.Integral) or not 0 <= int(run) < n:
-        raise ValueError(f"run must be an int with 0 <= run < {n} (runs in the result), "
-                         f"got {run!r}")
+        raise ValueError(
+            f"run must be an int with 0 <= run < {n} (runs in the result), got {run!r}"
+        )
     return int(run)
 
 
@@ -76,15 +89,23 @@ def true_fault(result: DiagnosisResult, run: int = 0) -> dict[str, Any]:
     run = check_run(result, run)
     cfg = result.record.configs[run]
     if not cfg.faults:
-        return dict(time=None, step=None, parameter=None, factor=None, dgamma=None,
-                    index=None, fi=0)
+        return dict(
+            time=None, step=None, parameter=None, factor=None, dgamma=None, index=None, fi=0
+        )
     f = min(cfg.faults, key=cfg.fault_step)
     k = cfg.fault_step(f)
     names = result.imx.names
     idx = names.index(f.parameter) if f.parameter in names else None
     fi = f.sign * (idx + 1) if idx is not None else f.sign
-    return dict(time=float(k * cfg.Ts), step=int(k), parameter=f.parameter,
-                factor=float(f.factor), dgamma=float(f.factor - 1.0), index=idx, fi=int(fi))
+    return dict(
+        time=float(k * cfg.Ts),
+        step=int(k),
+        parameter=f.parameter,
+        factor=float(f.factor),
+        dgamma=float(f.factor - 1.0),
+        index=idx,
+        fi=int(fi),
+    )
 
 
 def first_detection(result: DiagnosisResult, run: int, k0: int | None) -> float | None:
@@ -117,7 +138,8 @@ def save(fig: Figure, path: str | PathLike) -> None:
     if not isinstance(fig, Figure):
         raise ValueError(f"fig must be a matplotlib Figure, got {type(fig).__name__}")
     fig.savefig(path, dpi=120, bbox_inches="tight")
-    import matplotlib.pyplot as plt   # only to release a pyplot-managed figure
+    import matplotlib.pyplot as plt  # only to release a pyplot-managed figure
+
     plt.close(fig)
 
 

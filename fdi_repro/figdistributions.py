@@ -87,8 +87,13 @@ def ecdf(values: Sequence[float]) -> tuple[np.ndarray, np.ndarray, int]:
     return x, np.arange(1, x.size + 1) / max(n, 1), n
 
 
-def fig_ecdfs(panels: Sequence[EcdfPanel], *, ncols: int = 2, title: str | None = None,
-              path: str | PathLike | None = None) -> Figure:
+def fig_ecdfs(
+    panels: Sequence[EcdfPanel],
+    *,
+    ncols: int = 2,
+    title: str | None = None,
+    path: str | PathLike | None = None,
+) -> Figure:
     """A grid of ECDF panels (:class:`EcdfPanel`), one step curve per group.
 
     Each curve is the fraction of *all* runs with a value at most ``x`` (:func:`ecdf`), so a
@@ -129,16 +134,23 @@ def fig_ecdfs(panels: Sequence[EcdfPanel], *, ncols: int = 2, title: str | None 
             groups[name] = dict(n=n, finite=int(x.size), median=med, x=x, p=p)
             if x.size:
                 # start the step at the first value, from 0
-                ax.step(np.r_[x[0], x], np.r_[0.0, p], where="post", lw=1.3,
-                        label=f"{name}: {x.size}/{n}, median {med:.3g}")
+                ax.step(
+                    np.r_[x[0], x],
+                    np.r_[0.0, p],
+                    where="post",
+                    lw=1.3,
+                    label=f"{name}: {x.size}/{n}, median {med:.3g}",
+                )
             else:
                 ax.plot([], [], label=f"{name}: 0/{n}")
         if pan.paper is not None:
-            ax.axvline(float(pan.paper), color="k", ls="--", lw=1.1,
-                       label=f"paper: {float(pan.paper):g}")
+            ax.axvline(
+                float(pan.paper), color="k", ls="--", lw=1.1, label=f"paper: {float(pan.paper):g}"
+            )
         if pan.truth is not None:
-            ax.axvline(float(pan.truth), color="0.5", ls=":", lw=1.3,
-                       label=f"true: {float(pan.truth):g}")
+            ax.axvline(
+                float(pan.truth), color="0.5", ls=":", lw=1.3, label=f"true: {float(pan.truth):g}"
+            )
         if pan.log:
             ax.set_xscale("log")
         ax.set_ylim(0, 1.02)
@@ -148,7 +160,7 @@ def fig_ecdfs(panels: Sequence[EcdfPanel], *, ncols: int = 2, title: str | None 
         ax.grid(True, lw=0.3, alpha=0.6)
         ax.legend(fontsize=7.5, loc="best")
         data.append(dict(title=pan.title, groups=groups))
-    for ax in axs[len(panels):]:
+    for ax in axs[len(panels) :]:
         ax.set_axis_off()
     if title:
         fig.suptitle(title)

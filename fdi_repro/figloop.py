@@ -29,25 +29,53 @@ from .figbase import maybe_save, set_data
 __all__ = ["fig1_block_diagram", "fig_loop_delay"]
 
 
-def _box(ax: Axes, x0: float, y0: float, w: float, h: float, text: str, *, fc: str = "white",
-         ls: str = "-", fontsize: float = 9.5, weight: str = "normal", pad: float = 0.04,
-         text_xy: tuple[float, float] | None = None, va: str = "center") -> tuple:
-    ax.add_patch(FancyBboxPatch((x0, y0), w, h, boxstyle=f"round,pad={pad}", fc=fc, ec="k",
-                                lw=1.1, ls=ls, zorder=2))
+def _box(
+    ax: Axes,
+    x0: float,
+    y0: float,
+    w: float,
+    h: float,
+    text: str,
+    *,
+    fc: str = "white",
+    ls: str = "-",
+    fontsize: float = 9.5,
+    weight: str = "normal",
+    pad: float = 0.04,
+    text_xy: tuple[float, float] | None = None,
+    va: str = "center",
+) -> tuple:
+    ax.add_patch(
+        FancyBboxPatch(
+            (x0, y0), w, h, boxstyle=f"round,pad={pad}", fc=fc, ec="k", lw=1.1, ls=ls, zorder=2
+        )
+    )
     tx, ty = text_xy if text_xy is not None else (x0 + w / 2, y0 + h / 2)
     ax.text(tx, ty, text, ha="center", va=va, fontsize=fontsize, weight=weight, zorder=3)
     return (x0, y0, w, h)
 
 
-def _arrow(ax: Axes, xy_from: tuple[float, float], xy_to: tuple[float, float],
-           color: str = "k", lw: float = 1.1) -> None:
-    ax.annotate("", xy=xy_to, xytext=xy_from, zorder=4,
-                arrowprops=dict(arrowstyle="-|>", color=color, lw=lw, shrinkA=0, shrinkB=0,
-                                mutation_scale=11))
+def _arrow(
+    ax: Axes,
+    xy_from: tuple[float, float],
+    xy_to: tuple[float, float],
+    color: str = "k",
+    lw: float = 1.1,
+) -> None:
+    ax.annotate(
+        "",
+        xy=xy_to,
+        xytext=xy_from,
+        zorder=4,
+        arrowprops=dict(
+            arrowstyle="-|>", color=color, lw=lw, shrinkA=0, shrinkB=0, mutation_scale=11
+        ),
+    )
 
 
-def _line(ax: Axes, xs: Sequence[float], ys: Sequence[float], color: str = "k",
-          lw: float = 1.1) -> None:
+def _line(
+    ax: Axes, xs: Sequence[float], ys: Sequence[float], color: str = "k", lw: float = 1.1
+) -> None:
     ax.plot(xs, ys, color=color, lw=lw, solid_capstyle="butt", zorder=4)
 
 
@@ -77,16 +105,35 @@ def fig1_block_diagram(path: str | PathLike | None = None) -> Figure:
     ax.set_ylim(-0.55, 4.0)
     ax.set_axis_off()
     fs = 9.5
-    yt, yb = 2.75, 0.95                      # forward (top) and feedback (bottom) rows
-    bh = 0.62                                # height of the small blocks
+    yt, yb = 2.75, 0.95  # forward (top) and feedback (bottom) rows
+    bh = 0.62  # height of the small blocks
 
     # digital computer with its two algorithms
-    _box(ax, 0.75, 0.25, 2.75, 3.45, "Digital computer", fc="0.94", fontsize=10,
-         weight="bold", text_xy=(2.125, 3.45), pad=0.02)
-    pi = _box(ax, 1.3, yt - 0.42, 1.95, 0.84, "PI controller\n$K_p$ = 1.69, $T_i$ = 6.42 s",
-              fontsize=fs)
-    sup = _box(ax, 1.3, yb - 0.52, 1.95, 1.04,
-               "Supervision\nVFF-RLS + PCA (detection)\n+ IMX (isolation)", fontsize=8.8)
+    _box(
+        ax,
+        0.75,
+        0.25,
+        2.75,
+        3.45,
+        "Digital computer",
+        fc="0.94",
+        fontsize=10,
+        weight="bold",
+        text_xy=(2.125, 3.45),
+        pad=0.02,
+    )
+    pi = _box(
+        ax, 1.3, yt - 0.42, 1.95, 0.84, "PI controller\n$K_p$ = 1.69, $T_i$ = 6.42 s", fontsize=fs
+    )
+    sup = _box(
+        ax,
+        1.3,
+        yb - 0.52,
+        1.95,
+        1.04,
+        "Supervision\nVFF-RLS + PCA (detection)\n+ IMX (isolation)",
+        fontsize=8.8,
+    )
     # r(k) + dither into the PI, with a branch to the supervision
     ax.text(-0.1, yt + 0.12, "r(k)\n+ dither", ha="left", va="bottom", fontsize=fs)
     _arrow(ax, (-0.1, yt), (pi[0], yt))
@@ -95,8 +142,15 @@ def fig1_block_diagram(path: str | PathLike | None = None) -> Figure:
     ax.plot([1.0], [yt], "ko", ms=3.5, zorder=5)
     # supervision outputs
     _arrow(ax, (sup[0] + sup[2] / 2, sup[1]), (sup[0] + sup[2] / 2, -0.35))
-    ax.text(sup[0] + sup[2] / 2 + 0.1, -0.3, "fd(k), fi(k), fm(k)", ha="left", va="bottom",
-            fontsize=8.5, style="italic")
+    ax.text(
+        sup[0] + sup[2] / 2 + 0.1,
+        -0.3,
+        "fd(k), fi(k), fm(k)",
+        ha="left",
+        va="bottom",
+        fontsize=8.5,
+        style="italic",
+    )
 
     # forward path: u(k) -> D/A -> z^-d -> A -> P
     da = _box(ax, 4.05, yt - bh / 2, 0.7, bh, "D/A", fontsize=fs)
@@ -108,10 +162,19 @@ def fig1_block_diagram(path: str | PathLike | None = None) -> Figure:
     _arrow(ax, (da[0] + da[2], yt), (dl[0], yt))
     _arrow(ax, (dl[0] + dl[2], yt), (ac[0], yt))
     _arrow(ax, (ac[0] + ac[2], yt), (pl[0], yt))
-    ax.text((ac[0] + ac[2] + pl[0]) / 2, yt + 0.08, "$u_r(t)$", ha="center", va="bottom",
-            fontsize=fs)
-    ax.text(dl[0] + dl[2] / 2, yt - bh / 2 - 0.12, "loop delay d\n(our addition: see the\nloop-delay section)",
-            ha="center", va="top", fontsize=8, color="0.25", style="italic")
+    ax.text(
+        (ac[0] + ac[2] + pl[0]) / 2, yt + 0.08, "$u_r(t)$", ha="center", va="bottom", fontsize=fs
+    )
+    ax.text(
+        dl[0] + dl[2] / 2,
+        yt - bh / 2 - 0.12,
+        "loop delay d\n(our addition: see the\nloop-delay section)",
+        ha="center",
+        va="top",
+        fontsize=8,
+        color="0.25",
+        style="italic",
+    )
     # disturbance w(t) into the plant
     _arrow(ax, (pl[0] + pl[2] / 2, 3.75), (pl[0] + pl[2] / 2, pl[1] + pl[3]))
     ax.text(pl[0] + pl[2] / 2 + 0.1, 3.6, "w(t)", ha="left", va="center", fontsize=fs)
@@ -120,8 +183,7 @@ def fig1_block_diagram(path: str | PathLike | None = None) -> Figure:
     xr = 9.75
     _line(ax, [pl[0] + pl[2], xr], [yt, yt])
     _line(ax, [xr, xr], [yt, yb])
-    ax.text(xr + 0.06, (yt + yb) / 2, "$y_r(t)$", ha="left", va="center", fontsize=fs,
-            rotation=90)
+    ax.text(xr + 0.06, (yt + yb) / 2, "$y_r(t)$", ha="left", va="center", fontsize=fs, rotation=90)
     se = _box(ax, 8.15, yb - bh / 2, 0.65, bh, "S", fontsize=fs)
     _arrow(ax, (xr, yb), (se[0] + se[2], yb))
     _arrow(ax, (se[0] + se[2] / 2, -0.35), (se[0] + se[2] / 2, se[1]))
@@ -136,25 +198,49 @@ def fig1_block_diagram(path: str | PathLike | None = None) -> Figure:
     _arrow(ax, (xin, yt - 0.25), (pi[0] + pi[2], yt - 0.25))
     ax.plot([xin], [yb], "ko", ms=3.5, zorder=5)
     # the u(k) fed to the supervision is not needed by the ARX(r -> y) model; r and y are.
-    set_data(fig, {"blocks": ["Digital computer", "PI controller", "Supervision", "D/A",
-                              "z^-d", "A", "P", "S", "A/D"]})
+    set_data(
+        fig,
+        {
+            "blocks": [
+                "Digital computer",
+                "PI controller",
+                "Supervision",
+                "D/A",
+                "z^-d",
+                "A",
+                "P",
+                "S",
+                "A/D",
+            ]
+        },
+    )
     return maybe_save(fig, path)
 
 
-_DELAY_FIELDS = ("delay", "relay_Kp", "relay_Ti", "zn_Kp", "zn_Ti", "rho_nominal", "rho_R_up",
-                 "rho_R_down")
+_DELAY_FIELDS = (
+    "delay",
+    "relay_Kp",
+    "relay_Ti",
+    "zn_Kp",
+    "zn_Ti",
+    "rho_nominal",
+    "rho_R_up",
+    "rho_R_down",
+)
 
 
-def fig_loop_delay(rows: Sequence[Any], *, chosen: int | None = 5,
-                   path: str | PathLike | None = None) -> Figure:
+def fig_loop_delay(
+    rows: Sequence[Any], *, chosen: int | None = 5, path: str | PathLike | None = None
+) -> Figure:
     """Relay tuning and closed-loop stability versus the loop delay ``d`` (not in the paper).
 
     Three panels versus ``d`` [samples], from the rows of
     :func:`fdi_repro.loopdelay.delay_study`: the relay-tuned ``Kp`` by both PI rules of
     :data:`fdi_repro.tuning.ZN_RULES` (the modified Ziegler–Nichols rule 0.4 Ku / 0.8 Tu, as
     the paper's ref. [1] presents it, and the original Ziegler–Nichols rule 0.45 Ku / Tu / 1.2)
-    with the paper's 1.69; ``Ti`` by both rules with the paper's 6.42 s; the spectral radius of the linear closed loop with the
-    paper's PI for ``R``, ``1.5 R`` (F1a) and ``0.5 R`` (F1b), with the stability limit 1 dashed.
+    with the paper's 1.69; ``Ti`` by both rules with the paper's 6.42 s; the spectral radius of
+    the linear closed loop with the paper's PI for ``R``, ``1.5 R`` (F1a) and ``0.5 R`` (F1b),
+    with the stability limit 1 dashed.
 
     Parameters
     ----------
@@ -189,7 +275,7 @@ def fig_loop_delay(rows: Sequence[Any], *, chosen: int | None = 5,
     ax.plot(d, data["zn_Kp"], **mk, ls="--", label="relay, Ziegler–Nichols (0.45 Ku)")
     ax.axhline(1.69, color="k", lw=1.0, ls=":", label="paper: 1.69")
     ax.set_ylabel("$K_p$")
-    if data["relay_Kp"].max() > 5 * 1.69:      # d = 0 gives a huge gain: log axis
+    if data["relay_Kp"].max() > 5 * 1.69:  # d = 0 gives a huge gain: log axis
         ax.set_yscale("log")
         lo = min(data["relay_Kp"].min(), data["zn_Kp"].min(), 1.69)
         hi = max(data["relay_Kp"].max(), data["zn_Kp"].max())
@@ -215,10 +301,17 @@ def fig_loop_delay(rows: Sequence[Any], *, chosen: int | None = 5,
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
         ax.grid(True, lw=0.3, alpha=0.6)
     if chosen is not None and d.min() <= chosen <= d.max():
-        axs[0].annotate(f"default d = {chosen}", xy=(chosen, 1.0),
-                        xycoords=("data", "axes fraction"), xytext=(4, -4),
-                        textcoords="offset points", ha="left", va="top", fontsize=8,
-                        color="0.35")
+        axs[0].annotate(
+            f"default d = {chosen}",
+            xy=(chosen, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(4, -4),
+            textcoords="offset points",
+            ha="left",
+            va="top",
+            fontsize=8,
+            color="0.35",
+        )
     fig.suptitle("Loop delay: relay tuning and stability of the paper's loop")
     set_data(fig, dict(data))
     return maybe_save(fig, path)

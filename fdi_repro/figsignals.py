@@ -20,8 +20,18 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .diagnosis import DiagnosisResult
-from .figbase import (FAULT_LINE, TRUE_STYLE, arm_step, check_result, check_run,
-                      first_detection, iv_color, maybe_save, set_data, true_fault)
+from .figbase import (
+    FAULT_LINE,
+    TRUE_STYLE,
+    arm_step,
+    check_result,
+    check_run,
+    first_detection,
+    iv_color,
+    maybe_save,
+    set_data,
+    true_fault,
+)
 
 __all__ = ["fig_signals", "fig2", "fig3"]
 
@@ -38,9 +48,15 @@ def _fi_ticks(names: Sequence[str]) -> tuple[list[int], list[str]]:
     return ticks, labels
 
 
-def fig_signals(result: DiagnosisResult, run: int = 0, title: str | None = None, *,
-                cd_scale: str = "symlog", mask_isolation: bool = False,
-                path: str | PathLike | None = None) -> Figure:
+def fig_signals(
+    result: DiagnosisResult,
+    run: int = 0,
+    title: str | None = None,
+    *,
+    cd_scale: str = "symlog",
+    mask_isolation: bool = False,
+    path: str | PathLike | None = None,
+) -> Figure:
     """The eight diagnosis signals of paper Figs. 2 and 3 (Sec. IV.A), versus time [s].
 
     Top to bottom: the reference ``r(k)``; the sensor signal ``y(k)``; the actuator signal
@@ -101,8 +117,9 @@ def fig_signals(result: DiagnosisResult, run: int = 0, title: str | None = None,
     arm_t = float(t[min(arm_step(result), len(t) - 1)])
 
     fig = Figure(figsize=(9, 12), layout="constrained")
-    axs = fig.subplots(8, 1, sharex=True, gridspec_kw=dict(height_ratios=[1, 1, 1, 1.25,
-                                                                          1.25, 1.25, 0.8, 1.1]))
+    axs = fig.subplots(
+        8, 1, sharex=True, gridspec_kw=dict(height_ratios=[1, 1, 1, 1.25, 1.25, 1.25, 0.8, 1.1])
+    )
     labels = ["r(k)", "y(k)", "u(k)", "cd(k)", "an(k) [deg]", "fm(k)", "fd(k)", "fi(k)"]
 
     axs[0].plot(t, rec.r[run], lw=0.5, color="tab:gray")
@@ -134,27 +151,46 @@ def fig_signals(result: DiagnosisResult, run: int = 0, title: str | None = None,
         k_iso = 0
     for j, nm in enumerate(names):
         c = iv_color(j)
-        axs[4].plot(t[k_iso:], result.an[run, k_iso:, j], lw=0.7, color=c,
-                    label=f"iv{j + 1} ({nm})")
-        axs[5].plot(t[k_iso:], result.fm[run, k_iso:, j], lw=0.7, color=c,
-                    label=f"iv{j + 1} ({nm})")
+        axs[4].plot(
+            t[k_iso:], result.an[run, k_iso:, j], lw=0.7, color=c, label=f"iv{j + 1} ({nm})"
+        )
+        axs[5].plot(
+            t[k_iso:], result.fm[run, k_iso:, j], lw=0.7, color=c, label=f"iv{j + 1} ({nm})"
+        )
     if k_iso > 0:
-        note = ("not drawn before the first detection" if k_iso < len(t)
-                else "no detection: nothing drawn")
+        note = (
+            "not drawn before the first detection"
+            if k_iso < len(t)
+            else "no detection: nothing drawn"
+        )
         for ax in axs[4:6]:
-            ax.axvspan(t[0], t[min(k_iso, len(t) - 1)], fc="none", ec="0.8", lw=0.0,
-                       hatch="///", zorder=0)
-            ax.text(0.01, 0.5, note, transform=ax.transAxes, ha="left", va="center",
-                    fontsize=7.5, color="0.4", style="italic",
-                    bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.5))
+            ax.axvspan(
+                t[0], t[min(k_iso, len(t) - 1)], fc="none", ec="0.8", lw=0.0, hatch="///", zorder=0
+            )
+            ax.text(
+                0.01,
+                0.5,
+                note,
+                transform=ax.transAxes,
+                ha="left",
+                va="center",
+                fontsize=7.5,
+                color="0.4",
+                style="italic",
+                bbox=dict(fc="white", ec="none", alpha=0.85, pad=1.5),
+            )
     axs[4].set_ylim(0, 180)
     axs[4].set_yticks([0, 45, 90, 135, 180])
     axs[4].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax = axs[5]
     if tf["index"] is not None:
         true_fm = np.where(t >= tf["time"], tf["dgamma"], 0.0)
-        ax.plot(t, true_fm, **{**TRUE_STYLE, "color": iv_color(tf["index"])},
-                label=f"true Δγ ({tf['parameter']})")
+        ax.plot(
+            t,
+            true_fm,
+            **{**TRUE_STYLE, "color": iv_color(tf["index"])},
+            label=f"true Δγ ({tf['parameter']})",
+        )
     # the RLS start-up transient dominates the autoscale: fit the limits to the armed part
     # (to the drawn part when masked)
     k0 = min(max(arm_step(result), k_iso), len(t) - 1)
@@ -169,10 +205,8 @@ def fig_signals(result: DiagnosisResult, run: int = 0, title: str | None = None,
 
     # detection
     ax = axs[6]
-    ax.step(t, result.fd[run].astype(float), where="post", lw=0.9, color="tab:red",
-            label="fd(k)")
-    ax.step(t, np.abs(rec.fault[run]).astype(float), where="post", **TRUE_STYLE,
-            label="true fault")
+    ax.step(t, result.fd[run].astype(float), where="post", lw=0.9, color="tab:red", label="fd(k)")
+    ax.step(t, np.abs(rec.fault[run]).astype(float), where="post", **TRUE_STYLE, label="true fault")
     ax.set_ylim(-0.15, 1.25)
     ax.set_yticks([0, 1])
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
@@ -180,8 +214,9 @@ def fig_signals(result: DiagnosisResult, run: int = 0, title: str | None = None,
     # isolation
     ax = axs[7]
     ax.step(t, result.fi[run], where="post", lw=0.9, color="tab:green", label="fi(k)")
-    ax.step(t, np.where(rec.fault[run] != 0, tf["fi"], 0), where="post", **TRUE_STYLE,
-            label="true fi")
+    ax.step(
+        t, np.where(rec.fault[run] != 0, tf["fi"], 0), where="post", **TRUE_STYLE, label="true fi"
+    )
     ticks, tlabels = _fi_ticks(names)
     ax.set_yticks(ticks, tlabels, fontsize=8)
     ax.set_ylim(-len(names) - 0.4, len(names) + 0.4)
@@ -198,41 +233,78 @@ def fig_signals(result: DiagnosisResult, run: int = 0, title: str | None = None,
     axs[-1].set_xlim(t[0], t[-1] + rec.Ts)
     # markers' captions above the top panel, clear of the data
     if tf["time"] is not None:
-        axs[0].annotate(f"fault: {tf['parameter']} → {tf['factor']:g} {tf['parameter']} "
-                        f"at {tf['time']:g} s", xy=(tf["time"], 1.0),
-                        xycoords=("data", "axes fraction"), xytext=(0, 2),
-                        textcoords="offset points", ha="center", va="bottom", fontsize=8)
-    axs[0].annotate("start-up", xy=(arm_t / 2, 1.0), xycoords=("data", "axes fraction"),
-                    xytext=(0, 2), textcoords="offset points", ha="center", va="bottom",
-                    fontsize=7, color="0.4")
+        axs[0].annotate(
+            f"fault: {tf['parameter']} → {tf['factor']:g} {tf['parameter']} at {tf['time']:g} s",
+            xy=(tf["time"], 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(0, 2),
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontsize=8,
+        )
+    axs[0].annotate(
+        "start-up",
+        xy=(arm_t / 2, 1.0),
+        xycoords=("data", "axes fraction"),
+        xytext=(0, 2),
+        textcoords="offset points",
+        ha="center",
+        va="bottom",
+        fontsize=7,
+        color="0.4",
+    )
     det = first_detection(result, run, tf["step"])
     if title is None:
-        what = "nominal" if tf["time"] is None else \
-            f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']} at {tf['time']:g} s"
+        what = (
+            "nominal"
+            if tf["time"] is None
+            else f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']} at {tf['time']:g} s"
+        )
         title = f"Diagnosis signals, run {run} ({what}, seed {rec.seeds[run]})"
     fig.suptitle(title)
-    set_data(fig, dict(run=run, limit=limit, fault=tf, detection_time=det,
-                       detection_delay=None if det is None or tf["time"] is None
-                       else det - tf["time"], panels=labels,
-                       isolation_shown_from=float(t[k_iso]) if k_iso < len(t) else None))
+    set_data(
+        fig,
+        dict(
+            run=run,
+            limit=limit,
+            fault=tf,
+            detection_time=det,
+            detection_delay=None if det is None or tf["time"] is None else det - tf["time"],
+            panels=labels,
+            isolation_shown_from=float(t[k_iso]) if k_iso < len(t) else None,
+        ),
+    )
     return maybe_save(fig, path)
 
 
-def fig2(result: DiagnosisResult, run: int = 0, path: str | PathLike | None = None, *,
-         mask_isolation: bool = True) -> Figure:
+def fig2(
+    result: DiagnosisResult,
+    run: int = 0,
+    path: str | PathLike | None = None,
+    *,
+    mask_isolation: bool = True,
+) -> Figure:
     """Paper Fig. 2, "Signals for fault F1a." (:func:`fig_signals` of run ``run``).
 
     ``an(k)`` and ``fm(k)`` are drawn from the first detection on (``mask_isolation``).
     """
-    return fig_signals(result, run, "Signals for fault F1a.", mask_isolation=mask_isolation,
-                       path=path)
+    return fig_signals(
+        result, run, "Signals for fault F1a.", mask_isolation=mask_isolation, path=path
+    )
 
 
-def fig3(result: DiagnosisResult, run: int = 1, path: str | PathLike | None = None, *,
-         mask_isolation: bool = True) -> Figure:
+def fig3(
+    result: DiagnosisResult,
+    run: int = 1,
+    path: str | PathLike | None = None,
+    *,
+    mask_isolation: bool = True,
+) -> Figure:
     """Paper Fig. 3, "Signals for fault F1b." (:func:`fig_signals` of run ``run``).
 
     ``an(k)`` and ``fm(k)`` are drawn from the first detection on (``mask_isolation``).
     """
-    return fig_signals(result, run, "Signals for fault F1b.", mask_isolation=mask_isolation,
-                       path=path)
+    return fig_signals(
+        result, run, "Signals for fault F1b.", mask_isolation=mask_isolation, path=path
+    )

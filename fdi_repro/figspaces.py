@@ -32,8 +32,13 @@ from .isolation import direct_angles
 __all__ = ["fig4_scores", "fig5_influence"]
 
 
-def fig4_scores(result: DiagnosisResult, run: int = 0, ax: Axes | None = None, *,
-                path: str | PathLike | None = None) -> Figure:
+def fig4_scores(
+    result: DiagnosisResult,
+    run: int = 0,
+    ax: Axes | None = None,
+    *,
+    path: str | PathLike | None = None,
+) -> Figure:
     """Evolution of the PCA scores and the threshold ellipse, paper Fig. 4 (Sec. II.D, IV.A).
 
     Draws, in the plane of the first two scores ``(t1, t2)`` (eq. 6): the nominal training
@@ -79,7 +84,7 @@ def fig4_scores(result: DiagnosisResult, run: int = 0, ax: Axes | None = None, *
         fig = Figure(figsize=(7, 5.5), layout="constrained")
         ax = fig.add_subplot()
     elif isinstance(ax, Axes):
-        root = ax.get_figure(root=True)   # an axes of a SubFigure: the figure that is saved
+        root = ax.get_figure(root=True)  # an axes of a SubFigure: the figure that is saved
         if root is None:
             raise ValueError("ax must belong to a figure")
         fig = root
@@ -96,30 +101,88 @@ def fig4_scores(result: DiagnosisResult, run: int = 0, ax: Axes | None = None, *
     kf = tf["step"] if tf["step"] is not None else K
 
     nom = pca.transform(result.nominal.samples)[:, :2]
-    ax.plot(nom[:, 0], nom[:, 1], ".", ms=2, color="0.8", alpha=0.5, rasterized=True,
-            label="nominal training scores", zorder=1)
+    ax.plot(
+        nom[:, 0],
+        nom[:, 1],
+        ".",
+        ms=2,
+        color="0.8",
+        alpha=0.5,
+        rasterized=True,
+        label="nominal training scores",
+        zorder=1,
+    )
     sc = result.scores[run, :, :2]
-    ax.plot(sc[k0:kf, 0], sc[k0:kf, 1], ".", ms=2.5, color="tab:blue", alpha=0.6,
-            label="scores before fault", zorder=2)
+    ax.plot(
+        sc[k0:kf, 0],
+        sc[k0:kf, 1],
+        ".",
+        ms=2.5,
+        color="tab:blue",
+        alpha=0.6,
+        label="scores before fault",
+        zorder=2,
+    )
     if kf < K:
-        ax.plot(sc[kf:, 0], sc[kf:, 1], ".-", ms=2.5, lw=0.3, color="tab:red", alpha=0.6,
-                label="scores after fault", zorder=3)
+        ax.plot(
+            sc[kf:, 0],
+            sc[kf:, 1],
+            ".-",
+            ms=2.5,
+            lw=0.3,
+            color="tab:red",
+            alpha=0.6,
+            label="scores after fault",
+            zorder=3,
+        )
     cent, valid = window_centroids(result.scores[run], L)
     kc = np.arange(K)[valid & (np.arange(K) >= k0 + L - 1)]
     cxy = cent[kc, :2]
-    ax.plot(cxy[:, 0], cxy[:, 1], "-", lw=1.1, color="k", label=f"window centroid (L = {L})",
-            zorder=4)
-    ell = Ellipse((0, 0), 2 * np.sqrt(limit * lam[0]), 2 * np.sqrt(limit * lam[1]), fill=False,
-                  ec="tab:green", lw=1.8, zorder=5,
-                  label=f"threshold $t_1^2/\\lambda_1 + t_2^2/\\lambda_2$ = {limit:.3g}")
+    ax.plot(
+        cxy[:, 0], cxy[:, 1], "-", lw=1.1, color="k", label=f"window centroid (L = {L})", zorder=4
+    )
+    ell = Ellipse(
+        (0, 0),
+        2 * np.sqrt(limit * lam[0]),
+        2 * np.sqrt(limit * lam[1]),
+        fill=False,
+        ec="tab:green",
+        lw=1.8,
+        zorder=5,
+        label=f"threshold $t_1^2/\\lambda_1 + t_2^2/\\lambda_2$ = {limit:.3g}",
+    )
     ax.add_patch(ell)
-    ax.plot(*sc[k0], "o", ms=7, mfc="none", mec="tab:blue", mew=1.5, zorder=6,
-            label=f"start (t = {result.t[k0]:.0f} s)")
+    ax.plot(
+        *sc[k0],
+        "o",
+        ms=7,
+        mfc="none",
+        mec="tab:blue",
+        mew=1.5,
+        zorder=6,
+        label=f"start (t = {result.t[k0]:.0f} s)",
+    )
     if kf < K:
-        ax.plot(*sc[kf], "X", ms=9, color="tab:red", mec="k", mew=0.6, zorder=6,
-                label=f"fault instant (t = {result.t[kf]:.0f} s)")
-    ax.plot(*sc[-1], "s", ms=7, mfc="white", mec="k", mew=1.2, zorder=6,
-            label=f"end (t = {result.t[-1]:.0f} s)")
+        ax.plot(
+            *sc[kf],
+            "X",
+            ms=9,
+            color="tab:red",
+            mec="k",
+            mew=0.6,
+            zorder=6,
+            label=f"fault instant (t = {result.t[kf]:.0f} s)",
+        )
+    ax.plot(
+        *sc[-1],
+        "s",
+        ms=7,
+        mfc="white",
+        mec="k",
+        mew=1.2,
+        zorder=6,
+        label=f"end (t = {result.t[-1]:.0f} s)",
+    )
     # fit the view to everything drawn, including the ellipse
     a1, a2 = np.sqrt(limit * lam)
     xs = np.concatenate([sc[k0:, 0], [-a1, a1]])
@@ -131,15 +194,27 @@ def fig4_scores(result: DiagnosisResult, run: int = 0, ax: Axes | None = None, *
     ax.axvline(0, color="0.7", lw=0.5, zorder=0)
     ax.set_xlabel("$t_1$ (first principal component)")
     ax.set_ylabel("$t_2$ (second principal component)")
-    what = "nominal run" if tf["time"] is None else \
-        f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']}"
+    what = (
+        "nominal run"
+        if tf["time"] is None
+        else f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']}"
+    )
     ax.set_title(f"Evolution of PCA scores, run {run} ({what})")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
-              markerscale=1.5)
+    ax.legend(
+        loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False, markerscale=1.5
+    )
     ax.grid(True, lw=0.3, alpha=0.5)
-    set_data(fig, dict(run=run, limit=limit, lambdas=tuple(lam.tolist()),
-                       semi_axes=(float(a1), float(a2)), centroids=cxy.copy(),
-                       centroid_steps=kc))
+    set_data(
+        fig,
+        dict(
+            run=run,
+            limit=limit,
+            lambdas=tuple(lam.tolist()),
+            semi_axes=(float(a1), float(a2)),
+            centroids=cxy.copy(),
+            centroid_steps=kc,
+        ),
+    )
     return maybe_save(fig, path)
 
 
@@ -161,8 +236,12 @@ def _fig4_one_component(result: DiagnosisResult, run: int, fig: Figure, ax: Axes
     ax.plot(t[k0:], sc[k0:], ".", ms=2, color="tab:blue", alpha=0.5, label="score $t_1(k)$")
     ax.plot(t[kc], cent[kc, 0], "-", lw=1.1, color="k", label=f"window centroid (L = {L})")
     for sgn in (1, -1):
-        ax.axhline(sgn * half, color="tab:green", lw=1.8,
-                   label=f"threshold $t_1^2/\\lambda_1$ = {limit:.3g}" if sgn > 0 else None)
+        ax.axhline(
+            sgn * half,
+            color="tab:green",
+            lw=1.8,
+            label=f"threshold $t_1^2/\\lambda_1$ = {limit:.3g}" if sgn > 0 else None,
+        )
     tf = true_fault(result, run)
     if tf["time"] is not None:
         ax.axvline(tf["time"], color="tab:red", lw=0.8, ls=":", label="fault")
@@ -171,18 +250,31 @@ def _fig4_one_component(result: DiagnosisResult, run: int, fig: Figure, ax: Axes
     ax.set_title(f"Evolution of the PCA score, run {run} (one component retained)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
     ax.grid(True, lw=0.3, alpha=0.5)
-    set_data(fig, dict(run=run, limit=limit, lambdas=(lam1,), semi_axes=(half,),
-                       centroids=cent[kc, :1].copy(), centroid_steps=kc))
+    set_data(
+        fig,
+        dict(
+            run=run,
+            limit=limit,
+            lambdas=(lam1,),
+            semi_axes=(half,),
+            centroids=cent[kc, :1].copy(),
+            centroid_steps=kc,
+        ),
+    )
     return fig
 
 
 def _check_plane(result: DiagnosisResult, plane: Any) -> tuple[int, int, tuple[str, str]]:
     names = result.config.order.names
-    ok = (isinstance(plane, (tuple, list)) and len(plane) == 2
-          and all(isinstance(p, str) for p in plane))
+    ok = (
+        isinstance(plane, (tuple, list))
+        and len(plane) == 2
+        and all(isinstance(p, str) for p in plane)
+    )
     if not ok or plane[0] not in names or plane[1] not in names or plane[0] == plane[1]:
-        raise ValueError(f"plane must be two different ARX parameter names from {names}, "
-                         f"got {plane!r}")
+        raise ValueError(
+            f"plane must be two different ARX parameter names from {names}, got {plane!r}"
+        )
     return names.index(plane[0]), names.index(plane[1]), (plane[0], plane[1])
 
 
@@ -193,9 +285,15 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return float(direct_angles(a, b[:, None])[0])
 
 
-def fig5_influence(result: DiagnosisResult, run: int = 0, plane: Sequence[str] = ("a1", "a2"),
-                   at: float | None = None, *, tail: float = 30.0,
-                   path: str | PathLike | None = None) -> Figure:
+def fig5_influence(
+    result: DiagnosisResult,
+    run: int = 0,
+    plane: Sequence[str] = ("a1", "a2"),
+    at: float | None = None,
+    *,
+    tail: float = 30.0,
+    path: str | PathLike | None = None,
+) -> Figure:
     """Influence vectors and feature deviation in a plane of ARX parameters, paper Fig. 5.
 
     In the plane ``plane`` of two ARX parameters: the nominal parameters ``theta_nom``
@@ -249,8 +347,7 @@ def fig5_influence(result: DiagnosisResult, run: int = 0, plane: Sequence[str] =
         at_used: Any = (float(t[-n]), float(t[-1]))
         dth_label = f"dth (mean over {t[-1] - t[-n] + result.record.Ts:g} s)"
     else:
-        if isinstance(at, bool) or not isinstance(at, numbers.Real) or not \
-                (t[0] <= at <= t[-1]):
+        if isinstance(at, bool) or not isinstance(at, numbers.Real) or not (t[0] <= at <= t[-1]):
             raise ValueError(f"at must be a time in [{t[0]:g}, {t[-1]:g}] s, got {at!r}")
         k = int(np.argmin(np.abs(t - at)))
         theta = th_all[k]
@@ -269,9 +366,16 @@ def fig5_influence(result: DiagnosisResult, run: int = 0, plane: Sequence[str] =
     o = nom[P]
     pts = [o[None, :], theta[P][None, :]]
     if tf["step"] is not None:
-        traj = th_all[tf["step"]:, P]
-        ax.plot(traj[:, 0], traj[:, 1], "-", lw=0.6, color="0.75", zorder=1,
-                label="θ(k) after the fault")
+        traj = th_all[tf["step"] :, P]
+        ax.plot(
+            traj[:, 0],
+            traj[:, 1],
+            "-",
+            lw=0.6,
+            color="0.75",
+            zorder=1,
+            label="θ(k) after the fault",
+        )
         pts.append(traj)
     iv_ends = {}
     arrows = []
@@ -287,53 +391,115 @@ def fig5_influence(result: DiagnosisResult, run: int = 0, plane: Sequence[str] =
     allp = np.concatenate(pts)
     lo, hi = allp.min(axis=0), allp.max(axis=0)
     span = np.where(hi - lo > 0, hi - lo, 1e-3)
-    ax.set_xlim(lo[0] - 0.22 * span[0], hi[0] + 0.25 * span[0])   # room for the tip labels
+    ax.set_xlim(lo[0] - 0.22 * span[0], hi[0] + 0.25 * span[0])  # room for the tip labels
     ax.set_ylim(lo[1] - 0.15 * span[1], hi[1] + 0.15 * span[1])
     for end, col, lab in arrows:
         lw = 2.2 if lab == "dth" else 1.8
-        ax.annotate("", xy=tuple(end), xytext=tuple(o), zorder=4,
-                    arrowprops=dict(arrowstyle="-|>", color=col, lw=lw, shrinkA=0, shrinkB=0,
-                                    mutation_scale=16))
+        ax.annotate(
+            "",
+            xy=tuple(end),
+            xytext=tuple(o),
+            zorder=4,
+            arrowprops=dict(
+                arrowstyle="-|>", color=col, lw=lw, shrinkA=0, shrinkB=0, mutation_scale=16
+            ),
+        )
         # label beyond the tip, along the arrow's direction on screen
         d = (end - o) / span
         nd = np.hypot(*d)
         off = (d / nd * 14) if nd > 0 else np.array([8.0, 8.0])
-        ax.annotate(lab, xy=tuple(end), xytext=tuple(off), textcoords="offset points",
-                    ha="left" if off[0] >= 0 else "right",
-                    va="bottom" if off[1] >= 0 else "top",
-                    color=col, fontsize=10, weight="bold", zorder=5)
+        ax.annotate(
+            lab,
+            xy=tuple(end),
+            xytext=tuple(off),
+            textcoords="offset points",
+            ha="left" if off[0] >= 0 else "right",
+            va="bottom" if off[1] >= 0 else "top",
+            color=col,
+            fontsize=10,
+            weight="bold",
+            zorder=5,
+        )
     ax.plot(*o, "ko", ms=6, zorder=6)
-    ax.annotate("thnom", xy=tuple(o), xytext=(-8, -8), textcoords="offset points",
-                ha="right", va="top", fontsize=10, zorder=6)
+    ax.annotate(
+        "thnom",
+        xy=tuple(o),
+        xytext=(-8, -8),
+        textcoords="offset points",
+        ha="right",
+        va="top",
+        fontsize=10,
+        zorder=6,
+    )
     # legend entries for the arrows
-    handles = [Line2D([], [], color="0.75", lw=1.0, label="θ(k) after the fault")] \
-        if tf["step"] is not None else []
-    handles += [Line2D([], [], color=col, lw=2, label=lab if lab != "dth" else dth_label)
-                for _, col, lab in arrows]
+    handles = (
+        [Line2D([], [], color="0.75", lw=1.0, label="θ(k) after the fault")]
+        if tf["step"] is not None
+        else []
+    )
+    handles += [
+        Line2D([], [], color=col, lw=2, label=lab if lab != "dth" else dth_label)
+        for _, col, lab in arrows
+    ]
     handles.append(Line2D([], [], color="k", marker="o", ls="", label="thnom = θ_nom"))
     sc_txt = f"|Δγ| = {scale:g}" if tf["dgamma"] is not None else "0.5 (no fault)"
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8.5,
-              frameon=False, title=f"influence vectors × {sc_txt}", title_fontsize=8.5)
+    ax.legend(
+        handles=handles,
+        loc="upper left",
+        bbox_to_anchor=(1.02, 1.0),
+        fontsize=8.5,
+        frameon=False,
+        title=f"influence vectors × {sc_txt}",
+        title_fontsize=8.5,
+    )
     a_full = _angle_deg(dth_full, Om[:, 0])
     a_plane = _angle_deg(dth_full[P], Om[P, 0])
     m_ = len(nom)
-    txt = (f"angle(dth, iv1):\n  {a_full:.0f}° in the {m_}-D parameter space\n"
-           f"  {a_plane:.0f}° in the plane {{{plane[0]}; {plane[1]}}}")
+    txt = (
+        f"angle(dth, iv1):\n  {a_full:.0f}° in the {m_}-D parameter space\n"
+        f"  {a_plane:.0f}° in the plane {{{plane[0]}; {plane[1]}}}"
+    )
     a_iv = None
     if Om.shape[1] > 1:
         a_iv = _angle_deg(Om[:, 0], Om[:, 1])
         txt += f"\nangle(iv1, iv2):\n  {a_iv:.0f}° in the {m_}-D parameter space"
     # outside the data, under the legend
-    ax.text(1.03, 0.0, txt, transform=ax.transAxes, ha="left", va="bottom", fontsize=8.5,
-            linespacing=1.4, bbox=dict(fc="white", ec="0.7"), zorder=7)
+    ax.text(
+        1.03,
+        0.0,
+        txt,
+        transform=ax.transAxes,
+        ha="left",
+        va="bottom",
+        fontsize=8.5,
+        linespacing=1.4,
+        bbox=dict(fc="white", ec="0.7"),
+        zorder=7,
+    )
     ax.set_xlabel(plane[0])
     ax.set_ylabel(plane[1])
     ax.grid(True, lw=0.3, alpha=0.5)
-    what = "nominal run" if tf["time"] is None else \
-        f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']}"
+    what = (
+        "nominal run"
+        if tf["time"] is None
+        else f"{tf['parameter']} → {tf['factor']:g} {tf['parameter']}"
+    )
     ax.set_title(f"Influence vectors and feature deviation, run {run} ({what})")
-    set_data(fig, dict(run=run, plane=plane, theta_nom=o.copy(), theta=dend.copy(),
-                       dth=(dend - o), dth_full=dth_full, iv_scale=float(scale),
-                       iv_ends=iv_ends, angle_full_deg=a_full, angle_plane_deg=a_plane,
-                       angle_iv1_iv2_deg=a_iv, at=at_used))
+    set_data(
+        fig,
+        dict(
+            run=run,
+            plane=plane,
+            theta_nom=o.copy(),
+            theta=dend.copy(),
+            dth=(dend - o),
+            dth_full=dth_full,
+            iv_scale=float(scale),
+            iv_ends=iv_ends,
+            angle_full_deg=a_full,
+            angle_plane_deg=a_plane,
+            angle_iv1_iv2_deg=a_iv,
+            at=at_used,
+        ),
+    )
     return maybe_save(fig, path)

@@ -37,6 +37,18 @@ from .figloop import fig1_block_diagram, fig_loop_delay
 from .figsignals import fig2, fig3, fig_signals
 from .figspaces import fig4_scores, fig5_influence
 
-__all__ = ["fig1_block_diagram", "fig_signals", "fig2", "fig3", "fig4_scores",
-           "fig5_influence", "fig_loop_delay", "fig_ecdfs", "EcdfPanel", "ecdf", "save",
-           "true_fault", "IV_COLORS"]
+__all__ = [
+    "fig1_block_diagram",
+    "fig_signals",
+    "fig2",
+    "fig3",
+    "fig4_scores",
+    "fig5_influence",
+    "fig_loop_delay",
+    "fig_ecdfs",
+    "EcdfPanel",
+    "ecdf",
+    "save",
+    "true_fault",
+    "IV_COLORS",
+]

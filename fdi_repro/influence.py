@@ -50,13 +50,28 @@ from .plant import plant_zoh
 from .rls import ForgettingSchedule, rls
 from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
-__all__ = ["InfluenceStudy", "fit_theta", "influence_matrix", "influence_study",
-           "INFLUENCE_METHODS", "InfluenceSpec", "INFLUENCE_READINGS", "influence_spec",
-           "asymptotic_theta", "asymptotic_influence", "rls_steady_influence", "influence_for"]
+__all__ = [
+    "InfluenceStudy",
+    "fit_theta",
+    "influence_matrix",
+    "influence_study",
+    "INFLUENCE_METHODS",
+    "InfluenceSpec",
+    "INFLUENCE_READINGS",
+    "influence_spec",
+    "asymptotic_theta",
+    "asymptotic_influence",
+    "rls_steady_influence",
+    "influence_for",
+]
 
 
-def fit_theta(configs: Sequence[LoopConfig], seeds: Sequence[int], order: ARXOrder = ARXOrder(),
-              skip: float = 0.0) -> np.ndarray:
+def fit_theta(
+    configs: Sequence[LoopConfig],
+    seeds: Sequence[int],
+    order: ARXOrder = ARXOrder(),
+    skip: float = 0.0,
+) -> np.ndarray:
     """Batch least-squares ARX fit of each configuration, averaged over seeds.
 
     Parameters
@@ -119,15 +134,23 @@ class InfluenceStudy:
 
     def norm_ratio(self, name: str, factor: float) -> float:
         """``||Omega_secant|| / ||Omega_central||`` for ``name`` at ``factor``."""
-        return float(np.linalg.norm(self.secant[f"{factor:g}"].column(name))
-                     / np.linalg.norm(self.central.column(name)))
+        return float(
+            np.linalg.norm(self.secant[f"{factor:g}"].column(name))
+            / np.linalg.norm(self.central.column(name))
+        )
 
 
-def influence_matrix(config: LoopConfig = LoopConfig(), parameters=("R", "Kp"),
-                     method: str = "central", step: float = 0.1, factor: float | None = None,
-                     order: ARXOrder = ARXOrder(), duration: float = 6000.0,
-                     seeds: Sequence[int] = (1001, 1002, 1003, 1004), skip: float = 60.0
-                     ) -> InfluenceMatrix:
+def influence_matrix(
+    config: LoopConfig = LoopConfig(),
+    parameters=("R", "Kp"),
+    method: str = "central",
+    step: float = 0.1,
+    factor: float | None = None,
+    order: ARXOrder = ARXOrder(),
+    duration: float = 6000.0,
+    seeds: Sequence[int] = (1001, 1002, 1003, 1004),
+    skip: float = 60.0,
+) -> InfluenceMatrix:
     """Influence matrix ``Omega`` (m, p) of eq. (10), in relative units of each parameter.
 
     Parameters
@@ -164,10 +187,16 @@ def influence_matrix(config: LoopConfig = LoopConfig(), parameters=("R", "Kp"),
     raise ValueError(f"method must be 'central' or 'secant', got {method!r}")
 
 
-def influence_study(config: LoopConfig = LoopConfig(), parameters=("R", "Kp"),
-                    factors=(1.5, 0.5), step: float = 0.1, order: ARXOrder = ARXOrder(),
-                    duration: float = 6000.0, seeds: Sequence[int] = (1001, 1002, 1003, 1004),
-                    skip: float = 60.0) -> InfluenceStudy:
+def influence_study(
+    config: LoopConfig = LoopConfig(),
+    parameters=("R", "Kp"),
+    factors=(1.5, 0.5),
+    step: float = 0.1,
+    order: ARXOrder = ARXOrder(),
+    duration: float = 6000.0,
+    seeds: Sequence[int] = (1001, 1002, 1003, 1004),
+    skip: float = 60.0,
+) -> InfluenceStudy:
     """Central and secant influence matrices in one batch of simulations (common seeds)."""
     names = _check_names(parameters, config)
     h = check_positive(step, "step")
@@ -185,16 +214,20 @@ def influence_study(config: LoopConfig = LoopConfig(), parameters=("R", "Kp"),
     th = th_all.mean(axis=1)
     nom = th[0]
     p = len(names)
-    central = InfluenceMatrix(np.column_stack(
-        [(th[1 + 2 * j] - th[2 + 2 * j]) / (2 * h) for j in range(p)]), names, nom)
+    central = InfluenceMatrix(
+        np.column_stack([(th[1 + 2 * j] - th[2 + 2 * j]) / (2 * h) for j in range(p)]), names, nom
+    )
     off = 1 + 2 * p
     secant = {}
     for i, f in enumerate(fs):
         cols = [(th[off + i * p + j] - nom) / (f - 1.0) for j in range(p)]
         secant[f"{f:g}"] = InfluenceMatrix(np.column_stack(cols), names, nom)
-    return InfluenceStudy(central=central, secant=secant, theta_nom=nom,
-                          theta_spread=th_all[0].std(axis=0, ddof=1) if len(seeds) > 1
-                          else np.zeros(order.n_params))
+    return InfluenceStudy(
+        central=central,
+        secant=secant,
+        theta_nom=nom,
+        theta_spread=th_all[0].std(axis=0, ddof=1) if len(seeds) > 1 else np.zeros(order.n_params),
+    )
 
 
 # ----------------------------------------------------------------------- how Omega is obtained
@@ -267,7 +300,7 @@ class InfluenceSpec:
         """Whether the matrix is that of the diagnosed fault's own size (an oracle reading)."""
         return self.factor == FAULT_FACTOR
 
-    def for_fault(self, factor: float) -> "InfluenceSpec":
+    def for_fault(self, factor: float) -> InfluenceSpec:
         """This reading for an experiment whose fault has ``factor`` (itself if it does not
         depend on the fault)."""
         return replace(self, factor=factor) if self.depends_on_fault else self
@@ -306,8 +339,9 @@ def influence_spec(spec) -> InfluenceSpec:
         return spec
     if isinstance(spec, str) and spec in INFLUENCE_READINGS:
         return INFLUENCE_READINGS[spec]
-    raise ValueError(f"influence must be an InfluenceSpec or one of {tuple(INFLUENCE_READINGS)}, "
-                     f"got {spec!r}")
+    raise ValueError(
+        f"influence must be an InfluenceSpec or one of {tuple(INFLUENCE_READINGS)}, got {spec!r}"
+    )
 
 
 def _loop_inputs(config: LoopConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -325,10 +359,10 @@ def _loop_inputs(config: LoopConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray
     n = M.shape[0]
     Kp = c.controller.Kp
     ki = Kp * c.Ts / c.controller.Ti
-    err = np.array([1.0, -1.0])               # d e / d [dither, noise]
+    err = np.array([1.0, -1.0])  # d e / d [dither, noise]
     Ad, Bd = plant_zoh(c.motor, c.Ts)
-    nx = Ad.shape[0]                          # the state layout of closed_loop_matrix
-    iI = nx                                   # the integrator; u(k-1) follows it
+    nx = Ad.shape[0]  # the state layout of closed_loop_matrix
+    iI = nx  # the integrator; u(k-1) follows it
     B = np.zeros((n, 2))
     if c.delay >= 1:
         B[iI + 1] = Kp * err
@@ -373,8 +407,10 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
         raise ValueError(f"order must be an ARXOrder, got {type(order).__name__}")
     rho = spectral_radius(config)
     if rho >= 1.0:
-        raise ValueError(f"config: the linear closed loop is unstable (spectral radius {rho:.4f}), "
-                         "it has no stationary ARX projection")
+        raise ValueError(
+            f"config: the linear closed loop is unstable (spectral radius {rho:.4f}), "
+            "it has no stationary ARX projection"
+        )
     M, B, C = _loop_inputs(config)
     sr, sv = config.dither_var, config.noise_var
     Sw = np.diag([sr, sv])
@@ -384,7 +420,7 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
     powers = [np.eye(M.shape[0])]
     for _ in range(lags):
         powers.append(M @ powers[-1])
-    CB = np.array([C @ powers[t] @ B for t in range(lags)])     # (lags, 2): C M^t B
+    CB = np.array([C @ powers[t] @ B for t in range(lags)])  # (lags, 2): C M^t B
     D = np.array([0.0, 1.0])
 
     def ryy(t: int) -> float:
@@ -393,16 +429,16 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
             return float(C @ P @ C + D @ Sw @ D)
         return float(C @ powers[t] @ P @ C + CB[t - 1] @ Sw @ D)
 
-    def ryr(t: int) -> float:          # E[y~(k) r~(k - t)]: r acts on y after one sample or more
+    def ryr(t: int) -> float:  # E[y~(k) r~(k - t)]: r acts on y after one sample or more
         return float(CB[t - 1, 0] * sr) if t >= 1 else 0.0
 
     m = order.n_params
     R = np.zeros((m, m))
     rhs = np.zeros(m)
-    for i in range(1, na + 1):          # regressor -y(k-i)
+    for i in range(1, na + 1):  # regressor -y(k-i)
         for i2 in range(1, na + 1):
             R[i - 1, i2 - 1] = ryy(i - i2)
-        for j in range(nb):             # with r(k-nk-j): E[-y(k-i) r(k-nk-j)] = -R_yr(nk+j-i)
+        for j in range(nb):  # with r(k-nk-j): E[-y(k-i) r(k-nk-j)] = -R_yr(nk+j-i)
             R[i - 1, na + j] = R[na + j, i - 1] = -ryr(nk + j - i)
         rhs[i - 1] = -ryy(i)
     for j in range(nb):
@@ -413,8 +449,12 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
     return np.linalg.solve(R + np.outer(mu, mu), rhs + mu * r0)
 
 
-def asymptotic_influence(config: LoopConfig = LoopConfig(), parameters=("R", "Kp"),
-                         step: float = 1e-4, order: ARXOrder = ARXOrder()) -> InfluenceMatrix:
+def asymptotic_influence(
+    config: LoopConfig = LoopConfig(),
+    parameters=("R", "Kp"),
+    step: float = 1e-4,
+    order: ARXOrder = ARXOrder(),
+) -> InfluenceMatrix:
     """Influence matrix (relative units) as central differences of :func:`asymptotic_theta`.
 
     The map is exact, so a small ``step`` gives the derivative of eq. (9) itself.
@@ -424,17 +464,29 @@ def asymptotic_influence(config: LoopConfig = LoopConfig(), parameters=("R", "Kp
     if h >= 1:
         raise ValueError(f"step must be in (0, 1), got {step!r}")
     base = config.nominal()
-    cols = [(asymptotic_theta(base.scaled(p, 1 + h), order)
-             - asymptotic_theta(base.scaled(p, 1 - h), order)) / (2 * h) for p in names]
+    cols = [
+        (
+            asymptotic_theta(base.scaled(p, 1 + h), order)
+            - asymptotic_theta(base.scaled(p, 1 - h), order)
+        )
+        / (2 * h)
+        for p in names
+    ]
     return InfluenceMatrix(np.column_stack(cols), names, asymptotic_theta(base, order))
 
 
-def rls_steady_influence(config: LoopConfig = LoopConfig(), parameters=("R", "Kp"),
-                         factor: float = 1.5, order: ARXOrder = ARXOrder(),
-                         forgetting: ForgettingSchedule | float = ForgettingSchedule(),
-                         p0: float = 1e3, fault_time: float = 240.0, settle: float = 200.0,
-                         average: float = 1000.0,
-                         seeds: Sequence[int] = (1001, 1002, 1003, 1004)) -> InfluenceMatrix:
+def rls_steady_influence(
+    config: LoopConfig = LoopConfig(),
+    parameters=("R", "Kp"),
+    factor: float = 1.5,
+    order: ARXOrder = ARXOrder(),
+    forgetting: ForgettingSchedule | float = ForgettingSchedule(),
+    p0: float = 1e3,
+    fault_time: float = 240.0,
+    settle: float = 200.0,
+    average: float = 1000.0,
+    seeds: Sequence[int] = (1001, 1002, 1003, 1004),
+) -> InfluenceMatrix:
     """Influence matrix from the RLS's steady states: ``(theta_f - theta_0) / (factor - 1)``.
 
     For each parameter, records of the loop with ``parameter -> factor * parameter`` at
@@ -463,18 +515,29 @@ def rls_steady_influence(config: LoopConfig = LoopConfig(), parameters=("R", "Kp
     seeds = list(seeds)
     rec = simulate([c for c in cfgs for _ in seeds], [s for _ in cfgs for s in seeds])
     kf = int(math.ceil(tf / base.Ts - 1e-9))
-    est = rls(regressor_matrix(rec.y, rec.r, order), rec.y, forgetting, start=order.start,
-              p0=p0, detections=np.full(rec.y.shape[0], kf, dtype=np.int64))
+    est = rls(
+        regressor_matrix(rec.y, rec.r, order),
+        rec.y,
+        forgetting,
+        start=order.start,
+        p0=p0,
+        detections=np.full(rec.y.shape[0], kf, dtype=np.int64),
+    )
     k1 = kf + int(round(st / base.Ts))
     mean = est.theta[:, k1:].mean(axis=1).reshape(len(cfgs), len(seeds), -1).mean(axis=1)
     Omega = np.column_stack([(mean[1 + j] - mean[0]) / (f - 1.0) for j in range(len(names))])
     return InfluenceMatrix(Omega, names, mean[0])
 
 
-def influence_for(spec, config: LoopConfig = LoopConfig(), parameters=("R", "Kp"),
-                  order: ARXOrder = ARXOrder(), study: InfluenceStudy | None = None,
-                  forgetting: ForgettingSchedule | float = ForgettingSchedule(),
-                  p0: float = 1e3) -> InfluenceMatrix:
+def influence_for(
+    spec,
+    config: LoopConfig = LoopConfig(),
+    parameters=("R", "Kp"),
+    order: ARXOrder = ARXOrder(),
+    study: InfluenceStudy | None = None,
+    forgetting: ForgettingSchedule | float = ForgettingSchedule(),
+    p0: float = 1e3,
+) -> InfluenceMatrix:
     """The influence matrix of one reading (:class:`InfluenceSpec` or a name of
     :data:`INFLUENCE_READINGS`) for the nominal loop ``config``.
 
@@ -494,16 +557,19 @@ def influence_for(spec, config: LoopConfig = LoopConfig(), parameters=("R", "Kp"
     """
     spec = influence_spec(spec)
     if spec.depends_on_fault:
-        raise ValueError(f"influence {spec.label!r} depends on the fault: resolve it with "
-                         "InfluenceSpec.for_fault(factor)")
+        raise ValueError(
+            f"influence {spec.label!r} depends on the fault: resolve it with "
+            "InfluenceSpec.for_fault(factor)"
+        )
     names = _check_names(parameters, config)
     if spec.method == "asymptotic":
         return asymptotic_influence(config, names, spec.h, order)
     if spec.method == "rls-steady":
         return rls_steady_influence(config, names, spec.factor, order, forgetting, p0)
-    if study is not None and (study.central.names != names
-                              or study.theta_nom.shape != (order.n_params,)):
-        study = None                                  # not the study of these parameters
+    if study is not None and (
+        study.central.names != names or study.theta_nom.shape != (order.n_params,)
+    ):
+        study = None  # not the study of these parameters
     if spec.method == "central":
         if study is not None and spec.h == 0.1:
             return study.central

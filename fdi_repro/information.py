@@ -31,8 +31,14 @@ from .outputerror import PLANT_ORDER, oe_simulate
 __all__ = ["separability_rate"]
 
 
-def separability_rate(u: ArrayLike, theta_fault: ArrayLike, theta_nom: ArrayLike, sigma: float,
-                      start: int = 0, order: ARXOrder = PLANT_ORDER) -> tuple[float, float]:
+def separability_rate(
+    u: ArrayLike,
+    theta_fault: ArrayLike,
+    theta_nom: ArrayLike,
+    sigma: float,
+    start: int = 0,
+    order: ARXOrder = PLANT_ORDER,
+) -> tuple[float, float]:
     """KL rate [nats/sample] between a plant change and the closest controller-gain change.
 
     Parameters
@@ -66,4 +72,4 @@ def separability_rate(u: ArrayLike, theta_fault: ArrayLike, theta_nom: ArrayLike
     if bb == 0:
         raise ValueError("u: the nominal plant output is identically zero")
     g = float(np.sum(a * b)) / bb
-    return float(np.mean((a - g * b) ** 2) / (2 * sigma ** 2)), g
+    return float(np.mean((a - g * b) ** 2) / (2 * sigma**2)), g

@@ -126,8 +126,10 @@ def _check_omega_shape_and_columns(W: np.ndarray, names: Sequence[str] | None) -
     if zero.size:
         j = int(zero[0])
         who = f" ({names[j]!r})" if names is not None else ""
-        raise ValueError(f"Omega column {j}{who} has zero norm: an influence vector "
-                         "with no direction cannot be a fault template")
+        raise ValueError(
+            f"Omega column {j}{who} has zero norm: an influence vector "
+            "with no direction cannot be a fault template"
+        )
 
 
 def _check_dtheta(dtheta: ArrayLike, m: int, name: str = "dtheta") -> np.ndarray:
@@ -135,15 +137,17 @@ def _check_dtheta(dtheta: ArrayLike, m: int, name: str = "dtheta") -> np.ndarray
     if D.ndim < 1:
         raise ValueError(f"{name} must have ndim >= 1 (shape (..., m)), got shape {D.shape}")
     if D.shape[-1] != m:
-        raise ValueError(f"{name} must have shape (..., m) with m = {m} (rows of Omega), "
-                         f"got shape {D.shape}")
+        raise ValueError(
+            f"{name} must have shape (..., m) with m = {m} (rows of Omega), got shape {D.shape}"
+        )
     return D
 
 
 def _check_finite_result(x: np.ndarray, what: str) -> np.ndarray:
     if not np.all(np.isfinite(x)):
-        raise ValueError(f"{what} overflowed: dtheta is too large or Omega too small "
-                         "for floating point")
+        raise ValueError(
+            f"{what} overflowed: dtheta is too large or Omega too small for floating point"
+        )
     return x
 
 
@@ -163,14 +167,21 @@ def _active_mask(active: ArrayLike | None, batch_shape: tuple[int, ...]) -> np.n
     except ValueError:
         b = None
     if b != batch_shape:
-        raise ValueError(f"active must broadcast to the batch shape {batch_shape} of dtheta, "
-                         f"got shape {a.shape}")
+        raise ValueError(
+            f"active must broadcast to the batch shape {batch_shape} of dtheta, got shape {a.shape}"
+        )
     return np.broadcast_to(a, batch_shape)
 
 
-def _isolate(D: np.ndarray, unit: np.ndarray, norms: np.ndarray, active: np.ndarray,
-             weight: np.ndarray | None = None, check: bool = True,
-             angles: bool = True) -> tuple[np.ndarray, ...]:
+def _isolate(
+    D: np.ndarray,
+    unit: np.ndarray,
+    norms: np.ndarray,
+    active: np.ndarray,
+    weight: np.ndarray | None = None,
+    check: bool = True,
+    angles: bool = True,
+) -> tuple[np.ndarray, ...]:
     """The compiled per-sample isolation (:func:`fdi_repro.kernels.isolate_rows`) on ``D (..., m)``.
 
     Returns ``(an, fm, index, sign, angle, magnitude)`` with shapes ``(..., p)`` for the first
@@ -190,12 +201,30 @@ def _isolate(D: np.ndarray, unit: np.ndarray, norms: np.ndarray, active: np.ndar
     angle = np.empty(B)
     mag = np.empty(B)
     with np.errstate(all="ignore"):
-        kernels.isolate_rows(flat, np.ascontiguousarray(unit), np.ascontiguousarray(norms), w,
-                             act, angles, an, fm, index, sign, angle, mag)
+        kernels.isolate_rows(
+            flat,
+            np.ascontiguousarray(unit),
+            np.ascontiguousarray(norms),
+            w,
+            act,
+            angles,
+            an,
+            fm,
+            index,
+            sign,
+            angle,
+            mag,
+        )
     if check:
         _check_finite_result(fm, "fault magnitudes")
-    return (an.reshape(batch + (p,)), fm.reshape(batch + (p,)), index.reshape(batch),
-            sign.reshape(batch), angle.reshape(batch), mag.reshape(batch))
+    return (
+        an.reshape(batch + (p,)),
+        fm.reshape(batch + (p,)),
+        index.reshape(batch),
+        sign.reshape(batch),
+        angle.reshape(batch),
+        mag.reshape(batch),
+    )
 
 
 # --------------------------------------------------------------------------- containers
@@ -235,8 +264,9 @@ class InfluenceMatrix:
         if not all(isinstance(n, str) and n for n in names):
             raise ValueError(f"names must be non-empty strings, got {names!r}")
         if len(names) != W.shape[1]:
-            raise ValueError(f"names must have one entry per Omega column (p = {W.shape[1]}), "
-                             f"got {len(names)}")
+            raise ValueError(
+                f"names must have one entry per Omega column (p = {W.shape[1]}), got {len(names)}"
+            )
         if len(set(names)) != len(names):
             dup = sorted({n for n in names if names.count(n) > 1})
             raise ValueError(f"names must be unique, duplicated: {dup}")
@@ -245,8 +275,9 @@ class InfluenceMatrix:
         if theta_nom is not None:
             theta_nom = as_finite_array(theta_nom, "theta_nom", ndim=1)
             if theta_nom.shape != (W.shape[0],):
-                raise ValueError(f"theta_nom must have shape (m,) = ({W.shape[0]},), "
-                                 f"got {theta_nom.shape}")
+                raise ValueError(
+                    f"theta_nom must have shape (m,) = ({W.shape[0]},), got {theta_nom.shape}"
+                )
             theta_nom = _readonly(theta_nom)
         norms = _robust_norm(W, axis=0)
         object.__setattr__(self, "Omega", _readonly(W))
@@ -256,8 +287,9 @@ class InfluenceMatrix:
         object.__setattr__(self, "_unit", _readonly(W / norms))
 
     @classmethod
-    def from_columns(cls, columns: Mapping[str, ArrayLike],
-                     theta_nom: ArrayLike | None = None) -> InfluenceMatrix:
+    def from_columns(
+        cls, columns: Mapping[str, ArrayLike], theta_nom: ArrayLike | None = None
+    ) -> InfluenceMatrix:
         """Build from ``{name: Omega_j (m,)}`` (column order = mapping order)."""
         if not isinstance(columns, Mapping) or not columns:
             raise ValueError("columns must be a non-empty mapping name -> influence vector")
@@ -266,8 +298,9 @@ class InfluenceMatrix:
             v = as_finite_array(v, f"columns[{name!r}]", ndim=1)
             cols.append(v)
         if len({c.shape for c in cols}) != 1:
-            raise ValueError("columns must all have the same length m, got "
-                             f"{[c.shape[0] for c in cols]}")
+            raise ValueError(
+                f"columns must all have the same length m, got {[c.shape[0] for c in cols]}"
+            )
         nom = None if theta_nom is None else as_finite_array(theta_nom, "theta_nom", ndim=1)
         return cls(np.stack(cols, axis=1), tuple(columns), nom)
 
@@ -366,8 +399,9 @@ class IsolationResult:
         shape = idx.shape
         for nm in ("sign", "angle_deg", "magnitude"):
             if np.shape(getattr(self, nm)) != shape:
-                raise ValueError(f"{nm} must have the shape {shape} of index, "
-                                 f"got {np.shape(getattr(self, nm))}")
+                raise ValueError(
+                    f"{nm} must have the shape {shape} of index, got {np.shape(getattr(self, nm))}"
+                )
         object.__setattr__(self, "index", _readonly(idx.astype(np.int64)))
         object.__setattr__(self, "sign", _readonly(np.asarray(self.sign).astype(np.int64)))
         object.__setattr__(self, "angle_deg", _readonly(np.asarray(self.angle_deg, dtype=float)))
@@ -395,8 +429,11 @@ class IsolationResult:
     def labels(self) -> np.ndarray:
         """Labels such as ``"R+"``/``"Kp-"``, or ``"none"``; str array, shape (...)."""
         p = len(self.names)
-        options = ([fault_label(n, -1) for n in reversed(self.names)] + ["none"]
-                   + [fault_label(n, +1) for n in self.names])
+        options = (
+            [fault_label(n, -1) for n in reversed(self.names)]
+            + ["none"]
+            + [fault_label(n, +1) for n in self.names]
+        )
         return np.asarray(options)[self.fi() + p]
 
     def label(self, i: int | tuple[int, ...] = ()) -> str:
@@ -404,11 +441,14 @@ class IsolationResult:
         try:
             k, s = self.index[i], self.sign[i]
         except (IndexError, TypeError, ValueError) as exc:
-            raise ValueError(f"i must index one element of a result of shape {self.shape} "
-                             f"({exc})") from None
+            raise ValueError(
+                f"i must index one element of a result of shape {self.shape} ({exc})"
+            ) from None
         if np.ndim(k) != 0:
-            raise ValueError(f"i must index one element of a result of shape {self.shape}, "
-                             f"got i={i!r} selecting shape {np.shape(k)}")
+            raise ValueError(
+                f"i must index one element of a result of shape {self.shape}, "
+                f"got i={i!r} selecting shape {np.shape(k)}"
+            )
         k, s = int(k), int(s)
         return "none" if k < 0 else fault_label(self.names[k], s)
 
@@ -487,8 +527,9 @@ def _require_imx(imx: object) -> InfluenceMatrix:
     return imx
 
 
-def isolate_by_angle(dtheta: ArrayLike, imx: InfluenceMatrix, *,
-                     active: ArrayLike | None = None) -> IsolationResult:
+def isolate_by_angle(
+    dtheta: ArrayLike, imx: InfluenceMatrix, *, active: ArrayLike | None = None
+) -> IsolationResult:
     """Isolate a single fault by the minimum direct/indirect angle (the paper's method, II.E).
 
     For every column ``j`` the direct angle ``d_j`` (to ``+Omega_j``) and the
@@ -527,9 +568,13 @@ def isolate_by_angle(dtheta: ArrayLike, imx: InfluenceMatrix, *,
     return IsolationResult(index, sign, angle, mag, imx.names, "angle")
 
 
-def isolate_by_projection(dtheta: ArrayLike, imx: InfluenceMatrix, *,
-                          active: ArrayLike | None = None,
-                          normalize: bool = True) -> IsolationResult:
+def isolate_by_projection(
+    dtheta: ArrayLike,
+    imx: InfluenceMatrix,
+    *,
+    active: ArrayLike | None = None,
+    normalize: bool = True,
+) -> IsolationResult:
     """Isolate a single fault by the largest projection (eq. 13-14, method of ref. [12]).
 
     ``index = argmax_j |Omega_hat_j^T dtheta|`` (eq. 14); the sign is that of the
@@ -565,14 +610,20 @@ def isolate_by_projection(dtheta: ArrayLike, imx: InfluenceMatrix, *,
         raise ValueError(f"normalize must be a bool, got {normalize!r}")
     D = _check_dtheta(dtheta, imx.m)
     act = _active_mask(active, D.shape[:-1])
-    _, _, index, sign, angle, mag = _isolate(D, imx.unit, imx.norms, act,
-                                             None if normalize else imx.norms)
+    _, _, index, sign, angle, mag = _isolate(
+        D, imx.unit, imx.norms, act, None if normalize else imx.norms
+    )
     method = "projection" if normalize else "projection-unnormalized"
     return IsolationResult(index, sign, angle, mag, imx.names, method)
 
 
-def isolation_codes(dtheta: ArrayLike, imx: InfluenceMatrix, *, active: ArrayLike | None = None,
-                    normalize: bool = True) -> np.ndarray:
+def isolation_codes(
+    dtheta: ArrayLike,
+    imx: InfluenceMatrix,
+    *,
+    active: ArrayLike | None = None,
+    normalize: bool = True,
+) -> np.ndarray:
     """The isolation signal ``fi = sign * (index + 1)`` only (0: none), without the angles.
 
     The decision of :func:`isolate_by_angle` (``normalize=True``, the same as eq. (14)) or of
@@ -595,6 +646,7 @@ def isolation_codes(dtheta: ArrayLike, imx: InfluenceMatrix, *, active: ArrayLik
         raise ValueError(f"normalize must be a bool, got {normalize!r}")
     D = _check_dtheta(dtheta, imx.m)
     act = _active_mask(active, D.shape[:-1])
-    _, _, index, sign, _, _ = _isolate(D, imx.unit, imx.norms, act,
-                                       None if normalize else imx.norms, angles=False)
+    _, _, index, sign, _, _ = _isolate(
+        D, imx.unit, imx.norms, act, None if normalize else imx.norms, angles=False
+    )
     return np.where(index >= 0, sign * (index + 1), 0).astype(np.int64)

@@ -51,16 +51,38 @@ def _kernel(parallel: bool = False) -> Callable[[_Kernel], _Kernel]:
     Typed as returning the function itself: numba's dispatcher is called with the arguments of
     the Python function, so its annotations are what the type checker sees at the call sites.
     """
-    return cast(Callable[[_Kernel], _Kernel],
-                njit(cache=True, error_model="numpy", parallel=parallel))
+    return cast(
+        Callable[[_Kernel], _Kernel], njit(cache=True, error_model="numpy", parallel=parallel)
+    )
+
 
 __all__ = [
-    "LAW_BACK_CALCULATION", "LAW_CLAMPING", "LAW_NONE", "LAW_RELAY",
-    "DEV_SAMPLE", "DEV_WINDOW", "DEV_SINCE_ONSET",
-    "simulate_loop", "draw_noise", "pi_rows", "tau_values", "rls_series", "rls_rows", "online_series",
-    "detector_rows", "scores_series", "t2_series", "centroid_series", "signal_t2_series",
-    "alarm_series", "isolate_rows", "isolate_series",
-    "cusum_kernel", "episodes_kernel", "switched_rss_kernel", "switched_response_kernel",
+    "LAW_BACK_CALCULATION",
+    "LAW_CLAMPING",
+    "LAW_NONE",
+    "LAW_RELAY",
+    "DEV_SAMPLE",
+    "DEV_WINDOW",
+    "DEV_SINCE_ONSET",
+    "simulate_loop",
+    "draw_noise",
+    "pi_rows",
+    "tau_values",
+    "rls_series",
+    "rls_rows",
+    "online_series",
+    "detector_rows",
+    "scores_series",
+    "t2_series",
+    "centroid_series",
+    "signal_t2_series",
+    "alarm_series",
+    "isolate_rows",
+    "isolate_series",
+    "cusum_kernel",
+    "episodes_kernel",
+    "switched_rss_kernel",
+    "switched_response_kernel",
 ]
 
 #: Control-law codes of :func:`simulate_loop` (controller.ANTIWINDUP_SCHEMES, then the relay).
@@ -98,11 +120,29 @@ def _plant_update(x, Ad, Bd, ua, out):
 
 
 @_kernel(parallel=True)
-def simulate_loop(r: FloatArray, v: FloatArray, x0: FloatArray, u0: FloatArray, seg_k: IntArray,
-                  Ad: FloatArray, Bd: FloatArray, C: FloatArray, Ks: FloatArray, Kp: FloatArray,
-                  ki: FloatArray, kt: FloatArray, law: int, u_min: float, u_max: float,
-                  relay_h: float, relay_eps: float, delay: int, y_out: FloatArray,
-                  u_out: FloatArray, x_out: FloatArray) -> None:
+def simulate_loop(
+    r: FloatArray,
+    v: FloatArray,
+    x0: FloatArray,
+    u0: FloatArray,
+    seg_k: IntArray,
+    Ad: FloatArray,
+    Bd: FloatArray,
+    C: FloatArray,
+    Ks: FloatArray,
+    Kp: FloatArray,
+    ki: FloatArray,
+    kt: FloatArray,
+    law: int,
+    u_min: float,
+    u_max: float,
+    relay_h: float,
+    relay_eps: float,
+    delay: int,
+    y_out: FloatArray,
+    u_out: FloatArray,
+    x_out: FloatArray,
+) -> None:
     """Hybrid closed loop of paper Fig. 1 for ``N`` runs (simulation.py).
 
     Per sample ``k``: ``y = Ks (C x) + v``; ``u = law(r - y)``; the motor sees ``u(k - d)``
@@ -137,7 +177,7 @@ def simulate_loop(r: FloatArray, v: FloatArray, x0: FloatArray, u0: FloatArray, 
         Cv = C[i, 0]
         ks, kp, kI, kT = Ks[i, 0], Kp[i, 0], ki[i, 0], kt[i, 0]
         nxt = seg_k[i, 1] if S > 1 else K + 1
-        w = 0                       # ring slot of u(k); the oldest, u(k - d), is the next one
+        w = 0  # ring slot of u(k); the oldest, u(k - d), is the next one
         for k in range(K):
             if k >= nxt:
                 j += 1
@@ -171,8 +211,14 @@ def simulate_loop(r: FloatArray, v: FloatArray, x0: FloatArray, u0: FloatArray, 
 
 
 @_kernel()
-def draw_noise(gen: np.random.Generator, r0: float, sd_r: float, sd_v: float, r_out: FloatArray,
-               v_out: FloatArray) -> None:
+def draw_noise(
+    gen: np.random.Generator,
+    r0: float,
+    sd_r: float,
+    sd_v: float,
+    r_out: FloatArray,
+    v_out: FloatArray,
+) -> None:
     """Dither then sensor noise of one run from its generator: ``r = r0 + sd_r z1``,
     ``v = sd_v z2`` with ``z1, z2`` the generator's next ``2 K`` standard normals (the same
     stream and values as ``gen.standard_normal(K)`` twice in numpy)."""
@@ -186,8 +232,17 @@ def draw_noise(gen: np.random.Generator, r0: float, sd_r: float, sd_v: float, r_
 
 
 @_kernel()
-def pi_rows(e: FloatArray, integ: FloatArray, Kp: FloatArray, ki: FloatArray, kt: FloatArray,
-            u_min: float, u_max: float, law: int, u_out: FloatArray) -> None:
+def pi_rows(
+    e: FloatArray,
+    integ: FloatArray,
+    Kp: FloatArray,
+    ki: FloatArray,
+    kt: FloatArray,
+    u_min: float,
+    u_max: float,
+    law: int,
+    u_out: FloatArray,
+) -> None:
     """One PI sample for ``N`` rows (controller.pi_step); ``integ`` updated in place."""
     for i in range(e.shape[0]):
         u_out[i], integ[i] = _pi_update(e[i], integ[i], Kp[i], ki[i], kt[i], u_min, u_max, law)
@@ -209,8 +264,18 @@ def _tau(k, kf, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps):
 
 
 @_kernel()
-def tau_values(k: IntArray, kf: IntArray, Ts: float, tau_s: float, tau_n: float, tau_f: float,
-               beta: float, startup_steps: int, recover_steps: int, out: FloatArray) -> None:
+def tau_values(
+    k: IntArray,
+    kf: IntArray,
+    Ts: float,
+    tau_s: float,
+    tau_n: float,
+    tau_f: float,
+    beta: float,
+    startup_steps: int,
+    recover_steps: int,
+    out: FloatArray,
+) -> None:
     """:func:`_tau` over flat int64 arrays ``k`` and ``kf`` (same length), into ``out``."""
     for i in range(k.shape[0]):
         out[i] = _tau(k[i], kf[i], Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)
@@ -267,11 +332,28 @@ def _lambda(k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, reco
 
 
 @_kernel(parallel=True)
-def rls_series(Phi: FloatArray, y: FloatArray, theta0: FloatArray, p0: float, start: int,
-               det: BoolArray, const_lam: float, Ts: float, tau_s: float, tau_n: float,
-               tau_f: float, beta: float, startup_steps: int, recover_steps: int, trace_max: float,
-               theta_out: FloatArray, lam_out: FloatArray, tau_out: FloatArray,
-               guarded_out: BoolArray, P_out: FloatArray) -> None:
+def rls_series(
+    Phi: FloatArray,
+    y: FloatArray,
+    theta0: FloatArray,
+    p0: float,
+    start: int,
+    det: BoolArray,
+    const_lam: float,
+    Ts: float,
+    tau_s: float,
+    tau_n: float,
+    tau_f: float,
+    beta: float,
+    startup_steps: int,
+    recover_steps: int,
+    trace_max: float,
+    theta_out: FloatArray,
+    lam_out: FloatArray,
+    tau_out: FloatArray,
+    guarded_out: BoolArray,
+    P_out: FloatArray,
+) -> None:
     """Whole-record RLS for ``N`` runs (rls.rls).
 
     Phi : (N, K, m); y : (N, K); theta0 : (N, m); det : (N, K) bool, True at every ``k_f``
@@ -290,13 +372,15 @@ def rls_series(Phi: FloatArray, y: FloatArray, theta0: FloatArray, p0: float, st
         for k in range(start):
             theta_out[i, k] = theta
             lam_out[i, k] = 1.0
-            tau_out[i, k] = _lambda(k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta,
-                                    startup_steps, recover_steps)[2]
+            tau_out[i, k] = _lambda(
+                k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
+            )[2]
         for k in range(start, K):
             if det[i, k]:
                 kf = k
-            lam, inv_lam, tau = _lambda(k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta,
-                                        startup_steps, recover_steps)
+            lam, inv_lam, tau = _lambda(
+                k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
+            )
             used, guarded = _rls_update(theta, P, Phi[i, k], y[i, k], lam, inv_lam, trace_max, g)
             theta_out[i, k] = theta
             lam_out[i, k] = used
@@ -306,14 +390,23 @@ def rls_series(Phi: FloatArray, y: FloatArray, theta0: FloatArray, p0: float, st
 
 
 @_kernel()
-def rls_rows(theta: FloatArray, P: FloatArray, Phi: FloatArray, y: FloatArray, lam: FloatArray,
-             trace_max: float, lam_out: FloatArray, guarded_out: BoolArray) -> None:
+def rls_rows(
+    theta: FloatArray,
+    P: FloatArray,
+    Phi: FloatArray,
+    y: FloatArray,
+    lam: FloatArray,
+    trace_max: float,
+    lam_out: FloatArray,
+    guarded_out: BoolArray,
+) -> None:
     """One RLS step for ``N`` rows in place (the step-wise RecursiveLeastSquares)."""
     m = theta.shape[1]
     g = np.empty(m)
     for i in range(theta.shape[0]):
-        lam_out[i], guarded_out[i] = _rls_update(theta[i], P[i], Phi[i], y[i], lam[i],
-                                                 1.0 / lam[i], trace_max, g)
+        lam_out[i], guarded_out[i] = _rls_update(
+            theta[i], P[i], Phi[i], y[i], lam[i], 1.0 / lam[i], trace_max, g
+        )
 
 
 # =============================================================================== detection
@@ -375,8 +468,9 @@ def _standardize_project(theta, mean, inv_scale, P, x_out, s_out):
 
 
 @_kernel(parallel=True)
-def scores_series(theta: FloatArray, mean: FloatArray, inv_scale: FloatArray, P: FloatArray,
-                  out: FloatArray) -> None:
+def scores_series(
+    theta: FloatArray, mean: FloatArray, inv_scale: FloatArray, P: FloatArray, out: FloatArray
+) -> None:
     """Eq. (4)-(6) for ``B`` rows: ``theta`` (B, m) -> scores ``out`` (B, a), with the
     detector's arithmetic (:func:`_standardize_project`)."""
     B, m = theta.shape
@@ -428,11 +522,26 @@ def _alarm_update(exceed, counted, armed, below, rearm):
 
 
 @_kernel()
-def detector_rows(theta: FloatArray, active: BoolArray, mean: FloatArray, inv_scale: FloatArray,
-                  P: FloatArray, inv_eig: FloatArray, limit: float, rearm: int, ring: FloatArray,
-                  sums: FloatArray, pos: IntArray, count: IntArray, pushes: IntArray,
-                  armed: BoolArray, below: IntArray, cd_out: FloatArray, fd_out: BoolArray,
-                  onset_out: BoolArray) -> None:
+def detector_rows(
+    theta: FloatArray,
+    active: BoolArray,
+    mean: FloatArray,
+    inv_scale: FloatArray,
+    P: FloatArray,
+    inv_eig: FloatArray,
+    limit: float,
+    rearm: int,
+    ring: FloatArray,
+    sums: FloatArray,
+    pos: IntArray,
+    count: IntArray,
+    pushes: IntArray,
+    armed: BoolArray,
+    below: IntArray,
+    cd_out: FloatArray,
+    fd_out: BoolArray,
+    onset_out: BoolArray,
+) -> None:
     """One step of the sliding-window detector for ``N`` rows (detection.WindowDetector).
 
     ring : (N, L, a) scores and sums (N, a) their running sums (:func:`_window_step`); pos,
@@ -480,9 +589,19 @@ def centroid_series(x: FloatArray, L: int, out: FloatArray) -> None:
 
 
 @_kernel(parallel=True)
-def signal_t2_series(r: FloatArray, y: FloatArray, u: FloatArray, lags: int, mean: FloatArray,
-                     inv_scale: FloatArray, P: FloatArray, inv_eig: FloatArray, L: int, arm: int,
-                     out: FloatArray) -> None:
+def signal_t2_series(
+    r: FloatArray,
+    y: FloatArray,
+    u: FloatArray,
+    lags: int,
+    mean: FloatArray,
+    inv_scale: FloatArray,
+    P: FloatArray,
+    inv_eig: FloatArray,
+    L: int,
+    arm: int,
+    out: FloatArray,
+) -> None:
     """Centroid T^2 of lagged loop signals (the "traditional" signal PCA, signalpca.py).
 
     ``z(k) = [r(k), y(k), u(k), r(k-1), ..., u(k-lags)]`` (zeros before the record), projected
@@ -529,20 +648,51 @@ def alarm_series(exceed: BoolArray, counted: BoolArray, rearm: int, onset_out: B
         armed = True
         below = 0
         for k in range(K):
-            onset_out[i, k], armed, below = _alarm_update(exceed[i, k], counted[i, k], armed,
-                                                          below, rearm)
+            onset_out[i, k], armed, below = _alarm_update(
+                exceed[i, k], counted[i, k], armed, below, rearm
+            )
 
 
 @_kernel(parallel=True)
-def online_series(y: FloatArray, r: FloatArray, na: int, nb: int, nk: int, start: int,
-                  arm_runs: IntArray, keep_from: int, p0: float, const_lam: float, Ts: float,
-                  tau_s: float, tau_n: float, tau_f: float, beta: float, startup_steps: int,
-                  recover_steps: int, release_steps: int, trace_max: float, mean: FloatArray,
-                  inv_scale: FloatArray, P: FloatArray, inv_eig: FloatArray, L: int, rearm: int,
-                  limits: FloatArray, q_limits: FloatArray, q_on: BoolArray, feedback: BoolArray,
-                  trace: IntArray, theta_out: FloatArray, scores_out: FloatArray,
-                  cd_out: FloatArray, q_out: FloatArray, tau_out: FloatArray, fd_out: BoolArray,
-                  onset_out: BoolArray) -> None:
+def online_series(
+    y: FloatArray,
+    r: FloatArray,
+    na: int,
+    nb: int,
+    nk: int,
+    start: int,
+    arm_runs: IntArray,
+    keep_from: int,
+    p0: float,
+    const_lam: float,
+    Ts: float,
+    tau_s: float,
+    tau_n: float,
+    tau_f: float,
+    beta: float,
+    startup_steps: int,
+    recover_steps: int,
+    release_steps: int,
+    trace_max: float,
+    mean: FloatArray,
+    inv_scale: FloatArray,
+    P: FloatArray,
+    inv_eig: FloatArray,
+    L: int,
+    rearm: int,
+    limits: FloatArray,
+    q_limits: FloatArray,
+    q_on: BoolArray,
+    feedback: BoolArray,
+    trace: IntArray,
+    theta_out: FloatArray,
+    scores_out: FloatArray,
+    cd_out: FloatArray,
+    q_out: FloatArray,
+    tau_out: FloatArray,
+    fd_out: BoolArray,
+    onset_out: BoolArray,
+) -> None:
     """The on-line loop of the scheme (diagnosis.online_arx) for ``G * N`` rows.
 
     Row ``g * N + i`` is run ``i`` of ``y, r`` (N, K) with limits ``limits[g]``,
@@ -569,8 +719,9 @@ def online_series(y: FloatArray, r: FloatArray, na: int, nb: int, nk: int, start
     # the post-fault law depends on k - k_f only: tabulated once (the same values _lambda gives)
     pf = np.empty((K, 3))
     for j in range(K):
-        pf[j, 0], pf[j, 1], pf[j, 2] = _lambda(j, 0, const_lam, Ts, tau_s, tau_n, tau_f, beta,
-                                               startup_steps, recover_steps)
+        pf[j, 0], pf[j, 1], pf[j, 2] = _lambda(
+            j, 0, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
+        )
     for row in prange(G * N):
         gi = row // N
         i = row - gi * N
@@ -602,10 +753,21 @@ def online_series(y: FloatArray, r: FloatArray, na: int, nb: int, nk: int, start
         below = 0
         clear = 0
         # the nominal laws are constants: no division per sample until a detection
-        lam_st, ilam_st, tau_st = _lambda(0, -1, const_lam, Ts, tau_s, tau_n, tau_f, beta,
-                                          startup_steps, recover_steps)
-        lam_nm, ilam_nm, tau_nm = _lambda(startup_steps, -1, const_lam, Ts, tau_s, tau_n, tau_f,
-                                          beta, startup_steps, recover_steps)
+        lam_st, ilam_st, tau_st = _lambda(
+            0, -1, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
+        )
+        lam_nm, ilam_nm, tau_nm = _lambda(
+            startup_steps,
+            -1,
+            const_lam,
+            Ts,
+            tau_s,
+            tau_n,
+            tau_f,
+            beta,
+            startup_steps,
+            recover_steps,
+        )
         if want_scores:
             _standardize_project(theta, mean, inv_scale, P, x, s)
         for k in range(K):
@@ -616,13 +778,22 @@ def online_series(y: FloatArray, r: FloatArray, na: int, nb: int, nk: int, start
                     phi[b] = -y[i, k - 1 - b]
                 for b in range(nb):
                     phi[na + b] = r[i, k - nk - b]
-                if kf >= 0 and const_lam == 0.0 and (recover_steps < 0
-                                                     or k - kf < recover_steps):
+                if kf >= 0 and const_lam == 0.0 and (recover_steps < 0 or k - kf < recover_steps):
                     j = k - kf
                     lam, ilam, tau = pf[j, 0], pf[j, 1], pf[j, 2]
                 elif kf >= 0:
-                    lam, ilam, tau = _lambda(k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta,
-                                             startup_steps, recover_steps)
+                    lam, ilam, tau = _lambda(
+                        k,
+                        kf,
+                        const_lam,
+                        Ts,
+                        tau_s,
+                        tau_n,
+                        tau_f,
+                        beta,
+                        startup_steps,
+                        recover_steps,
+                    )
                 elif k < startup_steps:
                     lam, ilam, tau = lam_st, ilam_st, tau_st
                 else:
@@ -738,10 +909,20 @@ def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True)
 
 
 @_kernel(parallel=True)
-def isolate_rows(D: FloatArray, unit: FloatArray, norms: FloatArray, weight: FloatArray,
-                 active: BoolArray, angles: bool, an_out: FloatArray, fm_out: FloatArray,
-                 index_out: IntArray, sign_out: IntArray, angle_out: FloatArray,
-                 mag_out: FloatArray) -> None:
+def isolate_rows(
+    D: FloatArray,
+    unit: FloatArray,
+    norms: FloatArray,
+    weight: FloatArray,
+    active: BoolArray,
+    angles: bool,
+    an_out: FloatArray,
+    fm_out: FloatArray,
+    index_out: IntArray,
+    sign_out: IntArray,
+    angle_out: FloatArray,
+    mag_out: FloatArray,
+) -> None:
     """:func:`_isolate_row` for ``B`` rows of ``D`` (B, m) (the functions of isolation.py),
     in blocks of rows (one scratch vector per block, not per row)."""
     B, m = D.shape
@@ -749,8 +930,9 @@ def isolate_rows(D: FloatArray, unit: FloatArray, norms: FloatArray, weight: Flo
     for blk in prange(nblk):
         u = np.empty(m)
         for i in range(blk * 1024, min(B, (blk + 1) * 1024)):
-            idx, sg, ang, mag = _isolate_row(D[i], unit, norms, weight, active[i], u,
-                                             an_out[i], fm_out[i], angles)
+            idx, sg, ang, mag = _isolate_row(
+                D[i], unit, norms, weight, active[i], u, an_out[i], fm_out[i], angles
+            )
             index_out[i] = idx
             sign_out[i] = sg
             angle_out[i] = ang
@@ -758,10 +940,23 @@ def isolate_rows(D: FloatArray, unit: FloatArray, norms: FloatArray, weight: Flo
 
 
 @_kernel(parallel=True)
-def isolate_series(theta: FloatArray, theta_nom: FloatArray, T: FloatArray, identity: bool,
-                   unit: FloatArray, norms: FloatArray, weight: FloatArray, active: BoolArray,
-                   onset: BoolArray, deviation: int, L: int, record_from: int, an_out: FloatArray,
-                   fm_out: FloatArray, fi_out: IntArray) -> None:
+def isolate_series(
+    theta: FloatArray,
+    theta_nom: FloatArray,
+    T: FloatArray,
+    identity: bool,
+    unit: FloatArray,
+    norms: FloatArray,
+    weight: FloatArray,
+    active: BoolArray,
+    onset: BoolArray,
+    deviation: int,
+    L: int,
+    record_from: int,
+    an_out: FloatArray,
+    fm_out: FloatArray,
+    fi_out: IntArray,
+) -> None:
     """Isolation along whole records (diagnosis.diagnose): theta (N, K, m) -> an, fm (N, K, p),
     fi (N, K) int64 (``sign * (index + 1)``, 0 where not ``active``).
 
@@ -825,12 +1020,21 @@ def isolate_series(theta: FloatArray, theta_nom: FloatArray, T: FloatArray, iden
                         t += T[c, b] * (dv[b] - theta_nom[b])
                     d[c] = t
             if k >= record_from:
-                idx, sg, ang, mag = _isolate_row(d, unit, norms, weight, active[i, k], u,
-                                                 an_out[i, k - record_from],
-                                                 fm_out[i, k - record_from], True)
+                idx, sg, ang, mag = _isolate_row(
+                    d,
+                    unit,
+                    norms,
+                    weight,
+                    active[i, k],
+                    u,
+                    an_out[i, k - record_from],
+                    fm_out[i, k - record_from],
+                    True,
+                )
             else:
-                idx, sg, ang, mag = _isolate_row(d, unit, norms, weight, active[i, k], u,
-                                                 an_tmp, fm_tmp, False)
+                idx, sg, ang, mag = _isolate_row(
+                    d, unit, norms, weight, active[i, k], u, an_tmp, fm_tmp, False
+                )
             fi_out[i, k] = sg * (idx + 1) if idx >= 0 else 0
 
 
@@ -922,8 +1126,9 @@ def _response_step(dl, phi_k, j, na, Fg, Dg, Wg):
 
 
 @_kernel()
-def switched_response_kernel(phi: FloatArray, t0: int, k_end: int, F: FloatArray, D: FloatArray,
-                             W: FloatArray) -> FloatArray:
+def switched_response_kernel(
+    phi: FloatArray, t0: int, k_end: int, F: FloatArray, D: FloatArray, W: FloatArray
+) -> FloatArray:
     """Switched responses ``Delta_g(k)``, ``k = t0 .. k_end``, of ``G`` hypotheses (G, n).
 
     ``Delta(t0) = 0`` (the switch sample's output is unaffected); for ``1 <= j < na``
@@ -949,8 +1154,16 @@ def switched_response_kernel(phi: FloatArray, t0: int, k_end: int, F: FloatArray
 
 
 @_kernel()
-def switched_rss_kernel(r0: FloatArray, phi: FloatArray, s: int, k_end: int, t0s: IntArray,
-                        F: FloatArray, D: FloatArray, W: FloatArray) -> FloatArray:
+def switched_rss_kernel(
+    r0: FloatArray,
+    phi: FloatArray,
+    s: int,
+    k_end: int,
+    t0s: IntArray,
+    F: FloatArray,
+    D: FloatArray,
+    W: FloatArray,
+) -> FloatArray:
     """Residual sums of squares of switched hypotheses over the span ``[s, k_end]``.
 
     Hypothesis ``(g, c)``: nominal up to the switch sample ``t0s[c] >= s``, then the response

@@ -70,7 +70,7 @@ def closed_loop_matrix(config: LoopConfig) -> NDArray[np.float64]:
     Bd = Bd * c.actuator_gain
     Kp, ki = c.controller.Kp, c.controller.Kp * c.Ts / c.controller.Ti
     Cy = c.sensor_gain * np.asarray(c.motor.state_space()[2], dtype=float)
-    iI = nx                                   # the integrator's index
+    iI = nx  # the integrator's index
     n = nx + 1 + d
     M = np.zeros((n, n))
     # u(k) = -Kp Ks C x + I  (reference and noise are inputs, not states)
@@ -104,6 +104,7 @@ def ultimate_gain(config: LoopConfig, tol: float = 1e-6) -> tuple[float, float]:
     Tu : float
         ``2 pi Ts / angle`` of the critical eigenvalue [s].
     """
+
     def rho(kp: float) -> tuple[float, LoopConfig]:
         cfg = replace(config, controller=replace(config.controller, Kp=kp, Ti=1e12))
         return spectral_radius(cfg), cfg
@@ -143,9 +144,14 @@ class DelayRow:
     residual_std: float
 
 
-def delay_study(delays: Iterable[int] = range(8), base: LoopConfig = LoopConfig(), seed: int = 0,
-                order: ARXOrder = ARXOrder(), duration: float = 1200.0,
-                relay_h: float = 0.1) -> list[DelayRow]:
+def delay_study(
+    delays: Iterable[int] = range(8),
+    base: LoopConfig = LoopConfig(),
+    seed: int = 0,
+    order: ARXOrder = ARXOrder(),
+    duration: float = 1200.0,
+    relay_h: float = 0.1,
+) -> list[DelayRow]:
     """Measure, for each loop delay ``d``, the evidence listed in the module docstring.
 
     The ARX(3, 2, 6) columns come from a nominal run of ``duration`` seconds (batch least
@@ -162,12 +168,23 @@ def delay_study(delays: Iterable[int] = range(8), base: LoopConfig = LoopConfig(
         theta = fit_arx(rec.y[0], rec.r[0], order)
         yhat = predict_arx(theta, rec.y[0], rec.r[0], order)
         k0 = order.start
-        rows.append(DelayRow(
-            delay=d, relay_Kp=ah.Kp, relay_Ti=ah.Ti, relay_Ku=ah.Ku, relay_Tu=ah.Tu,
-            zn_Kp=zn.Kp, zn_Ti=zn.Ti, Ku=Ku, Tu=Tu,
-            rho_nominal=spectral_radius(cfg),
-            rho_R_up=spectral_radius(cfg.scaled("R", 1.5)),
-            rho_R_down=spectral_radius(cfg.scaled("R", 0.5)),
-            theta=theta, fit_percent=fit_quality(rec.y[0, k0:], yhat[k0:]),
-            residual_std=float(np.std(rec.y[0, k0:] - yhat[k0:]))))
+        rows.append(
+            DelayRow(
+                delay=d,
+                relay_Kp=ah.Kp,
+                relay_Ti=ah.Ti,
+                relay_Ku=ah.Ku,
+                relay_Tu=ah.Tu,
+                zn_Kp=zn.Kp,
+                zn_Ti=zn.Ti,
+                Ku=Ku,
+                Tu=Tu,
+                rho_nominal=spectral_radius(cfg),
+                rho_R_up=spectral_radius(cfg.scaled("R", 1.5)),
+                rho_R_down=spectral_radius(cfg.scaled("R", 0.5)),
+                theta=theta,
+                fit_percent=fit_quality(rec.y[0, k0:], yhat[k0:]),
+                residual_std=float(np.std(rec.y[0, k0:] - yhat[k0:])),
+            )
+        )
     return rows

@@ -44,8 +44,13 @@ from .isolation import InfluenceMatrix
 from .schemes import UNKNOWN, SchemeResult
 from .simulation import SimRecord
 
-__all__ = ["GaussianTemplates", "fit_gaussian_templates", "mahalanobis_glr",
-           "mahalanobis_isolation", "run_paper_mahalanobis"]
+__all__ = [
+    "GaussianTemplates",
+    "fit_gaussian_templates",
+    "mahalanobis_glr",
+    "mahalanobis_isolation",
+    "run_paper_mahalanobis",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,8 +75,9 @@ class GaussianTemplates:
     names: tuple[str, ...]
 
 
-def fit_gaussian_templates(nominal: NominalModel, imx: InfluenceMatrix,
-                           rel_eig: float = 1e-9) -> GaussianTemplates:
+def fit_gaussian_templates(
+    nominal: NominalModel, imx: InfluenceMatrix, rel_eig: float = 1e-9
+) -> GaussianTemplates:
     """Nominal covariance from the training samples of ``nominal`` and the columns of ``imx``."""
     if not isinstance(nominal, NominalModel):
         raise ValueError("nominal must be a NominalModel")
@@ -82,32 +88,41 @@ def fit_gaussian_templates(nominal: NominalModel, imx: InfluenceMatrix,
     w, V = np.linalg.eigh(S)
     keep = w > rel_eig * w.sum()
     prec = (V[:, keep] / w[keep]) @ V[:, keep].T
-    return GaussianTemplates(theta_nom=nominal.theta_nom.copy(), precision=prec,
-                             rank=int(keep.sum()), Omega=np.array(imx.Omega, dtype=float),
-                             names=tuple(imx.names))
+    return GaussianTemplates(
+        theta_nom=nominal.theta_nom.copy(),
+        precision=prec,
+        rank=int(keep.sum()),
+        Omega=np.array(imx.Omega, dtype=float),
+        names=tuple(imx.names),
+    )
 
 
-def mahalanobis_glr(dtheta: ArrayLike, model: GaussianTemplates
-                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """``Lambda_j``, ``Delta gamma_j*`` (both (..., p)) and ``D_j`` (..., p) of ``dtheta`` (..., m)."""
+def mahalanobis_glr(
+    dtheta: ArrayLike, model: GaussianTemplates
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``Lambda_j``, ``Delta gamma_j*`` and ``D_j`` (each (..., p)) of ``dtheta`` (..., m)."""
     if not isinstance(model, GaussianTemplates):
         raise ValueError("model must be a GaussianTemplates")
     D = as_finite_array(dtheta, "dtheta")
     m = model.precision.shape[0]
     if D.ndim < 1 or D.shape[-1] != m:
         raise ValueError(f"dtheta must have shape (..., {m}), got {D.shape}")
-    PO = model.precision @ model.Omega                  # (m, p)
-    q = np.einsum("jp,jp->p", model.Omega, PO)           # Omega^T P Omega
-    proj = D @ PO                                         # (..., p)
-    lam = proj ** 2 / (2.0 * q)
+    PO = model.precision @ model.Omega  # (m, p)
+    q = np.einsum("jp,jp->p", model.Omega, PO)  # Omega^T P Omega
+    proj = D @ PO  # (..., p)
+    lam = proj**2 / (2.0 * q)
     total = np.einsum("...i,ij,...j->...", D, model.precision, D)
     return lam, proj / q, total[..., None] - 2.0 * lam
 
 
-def mahalanobis_isolation(dtheta: ArrayLike, model: GaussianTemplates,
-                          active: ArrayLike | None = None, margin: float = 9.2,
-                          alpha: float = 1e-3, tolerance: float = 1.0
-                          ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+def mahalanobis_isolation(
+    dtheta: ArrayLike,
+    model: GaussianTemplates,
+    active: ArrayLike | None = None,
+    margin: float = 9.2,
+    alpha: float = 1e-3,
+    tolerance: float = 1.0,
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Isolation codes and magnitudes from the Mahalanobis GLR (see the module docstring).
 
     Parameters
@@ -138,7 +153,9 @@ def mahalanobis_isolation(dtheta: ArrayLike, model: GaussianTemplates,
     p = lam.shape[-1]
     best = np.argmax(lam, axis=-1)
     lb = np.take_along_axis(lam, best[..., None], -1)[..., 0]
-    other = np.where(np.arange(p) == best[..., None], -np.inf, lam).max(axis=-1) if p > 1 else 0 * lb
+    other = (
+        np.where(np.arange(p) == best[..., None], -np.inf, lam).max(axis=-1) if p > 1 else 0 * lb
+    )
     g = np.take_along_axis(dg, best[..., None], -1)[..., 0]
     d = np.take_along_axis(res, best[..., None], -1)[..., 0]
     limit = tolerance * stats.chi2.isf(alpha, max(model.rank - 1, 1))
@@ -152,18 +169,32 @@ def mahalanobis_isolation(dtheta: ArrayLike, model: GaussianTemplates,
     return code, mag
 
 
-def run_paper_mahalanobis(record: SimRecord, nominal: NominalModel, imx: InfluenceMatrix,
-                          cfg: DiagnosisConfig = DiagnosisConfig(), margin: float = 9.2,
-                          alpha: float = 1e-3, tolerance: float = 1.0,
-                          scheme: str = "paper+mahalanobis") -> SchemeResult:
+def run_paper_mahalanobis(
+    record: SimRecord,
+    nominal: NominalModel,
+    imx: InfluenceMatrix,
+    cfg: DiagnosisConfig = DiagnosisConfig(),
+    margin: float = 9.2,
+    alpha: float = 1e-3,
+    tolerance: float = 1.0,
+    scheme: str = "paper+mahalanobis",
+) -> SchemeResult:
     """The paper's detection with the Mahalanobis GLR isolation of its ``Delta theta(k)``."""
     if not isinstance(record, SimRecord):
         raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
     t0 = time.perf_counter()
     res = diagnose(record, nominal, imx, cfg)
     model = fit_gaussian_templates(nominal, imx)
-    code, mag = mahalanobis_isolation(res.theta - nominal.theta_nom, model, res.fd, margin,
-                                      alpha, tolerance)
-    return SchemeResult(fd=res.fd.copy(), onset=res.onset.copy(), fi=code, magnitude=mag,
-                        names=tuple(imx.names), Ts=record.Ts, cost_s=time.perf_counter() - t0,
-                        scheme=scheme)
+    code, mag = mahalanobis_isolation(
+        res.theta - nominal.theta_nom, model, res.fd, margin, alpha, tolerance
+    )
+    return SchemeResult(
+        fd=res.fd.copy(),
+        onset=res.onset.copy(),
+        fi=code,
+        magnitude=mag,
+        names=tuple(imx.names),
+        Ts=record.Ts,
+        cost_s=time.perf_counter() - t0,
+        scheme=scheme,
+    )

@@ -18,15 +18,22 @@ from .mcsummary import write_summary
 from .montecarlo import MonteCarloResult
 from .scenarios import FAULT_TIME
 
-if TYPE_CHECKING:   # matplotlib is imported when a figure is drawn, not with the module
+if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn, not with the module
     from matplotlib.figure import Figure
 
-__all__ = ["plot_roc", "plot_delays", "plot_confusion", "plot_magnitudes", "plot_held_isolation",
-           "write_outputs"]
+__all__ = [
+    "plot_roc",
+    "plot_delays",
+    "plot_confusion",
+    "plot_magnitudes",
+    "plot_held_isolation",
+    "write_outputs",
+]
 
 
 def _figure(figsize: tuple[float, float]) -> Figure:
     from matplotlib.figure import Figure
+
     return Figure(figsize=figsize, layout="constrained")
 
 
@@ -36,23 +43,31 @@ def plot_roc(summary: Mapping[str, Any]) -> Figure:
     roc = summary.get("roc", {})
     w = summary.get("setup", {}).get("roc_window_s", 120)
     f0 = summary.get("setup", {}).get("fault_time_s", FAULT_TIME)
-    panels = (("pfa", "auc_pooled", "pfa", "fault-free run: any crossing from 40 s to the end"),
-              ("pfa_matched_window", "auc_pooled_matched_window", "pfa_matched_window",
-               f"fault-free run: crossing in [{f0:g}, {f0 + w:g}) s"))
+    panels = (
+        ("pfa", "auc_pooled", "pfa", "fault-free run: any crossing from 40 s to the end"),
+        (
+            "pfa_matched_window",
+            "auc_pooled_matched_window",
+            "pfa_matched_window",
+            f"fault-free run: crossing in [{f0:g}, {f0 + w:g}) s",
+        ),
+    )
     for j, (xk, ak, ok, title) in enumerate(panels):
         ax = fig.add_subplot(1, 2, j + 1)
         for m, d in roc.items():
             if not isinstance(d, dict) or "curve" not in d:
                 continue
             cv = d["curve"]
-            line, = ax.plot(cv[xk], cv["pd"], drawstyle="steps-post",
-                            label=f"{m} (AUC {d[ak]:.3f})")
+            (line,) = ax.plot(
+                cv[xk], cv["pd"], drawstyle="steps-post", label=f"{m} (AUC {d[ak]:.3f})"
+            )
             op = d.get("operating_point")
             if op:
                 ax.plot(op[ok], op["pd"], "o", color=line.get_color())
         ax.plot([0, 1], [0, 1], color="0.6", lw=0.8, ls=":")
-        ax.set(xlabel="false-alarm probability", xlim=(-0.01, 1.01), ylim=(-0.01, 1.01),
-               title=title)
+        ax.set(
+            xlabel="false-alarm probability", xlim=(-0.01, 1.01), ylim=(-0.01, 1.01), title=title
+        )
         if j == 0:
             ax.set_ylabel(f"detection probability (crossing within {w:g} s of the fault)")
         ax.legend(loc="lower right", fontsize=8)
@@ -76,14 +91,16 @@ def plot_delays(result: MonteCarloResult, variant: str = "paper") -> Figure:
         ax.hist(np.maximum(d[ok], Ts * 0.5), bins=bins, color="tab:blue")  # type: ignore[arg-type]
         ax.set_xscale("log")
         from .metrics import wilson_interval
+
         lo, hi = wilson_interval(int(np.sum(~ok)), ok.size)
         ax.set_title(f"{s.name}: missed {np.mean(~ok):.0%} [{lo:.0%}, {hi:.0%}]", fontsize=9)
         if j % ncol == 0:
             ax.set_ylabel("runs")
         if j >= len(faults) - ncol:
             ax.set_xlabel("detection delay [s]")
-    fig.suptitle(f"Detection delay ({variant}; {result.n_runs} runs per scenario; "
-                 "[..] 95 % intervals)")
+    fig.suptitle(
+        f"Detection delay ({variant}; {result.n_runs} runs per scenario; [..] 95 % intervals)"
+    )
     return fig
 
 
@@ -99,21 +116,30 @@ def plot_confusion(summary: Mapping[str, Any], variant: str = "paper") -> Figure
         ax = fig.add_subplot(1, len(keys), j + 1)
         ax.imshow(frac, vmin=0, vmax=1, cmap="Blues")
         ax.set_xticks(range(len(d["cols"])), d["cols"], rotation=60, fontsize=8)
-        ax.set_yticks(range(len(d["rows"])), d["rows"] if j == 0 else [""] * len(d["rows"]),
-                      fontsize=8)
+        ax.set_yticks(
+            range(len(d["rows"])), d["rows"] if j == 0 else [""] * len(d["rows"]), fontsize=8
+        )
         for r in range(cm.shape[0]):
             for c in range(cm.shape[1]):
                 if cm[r, c]:
-                    ax.text(c, r, f"{frac[r, c]:.2f}", ha="center", va="center", fontsize=6,
-                            color="w" if frac[r, c] > 0.6 else "k")
+                    ax.text(
+                        c,
+                        r,
+                        f"{frac[r, c]:.2f}",
+                        ha="center",
+                        va="center",
+                        fontsize=6,
+                        color="w" if frac[r, c] > 0.6 else "k",
+                    )
         title = {"end": "end of run", "majority": "most frequent after detection"}
         ax.set_title(title.get(key, f"{key} after detection"), fontsize=9)
     fig.suptitle(f"Isolation ({variant}): rows true fault, columns isolated (fractions)")
     return fig
 
 
-def plot_magnitudes(result: MonteCarloResult,
-                    variants: Sequence[str] = ("paper", "secant")) -> Figure:
+def plot_magnitudes(
+    result: MonteCarloResult, variants: Sequence[str] = ("paper", "secant")
+) -> Figure:
     """Eq. (12) magnitude (mean of the last 30 s) against the true ``Delta gamma``."""
     plan = result.plan
     names = plan.names
@@ -130,7 +156,9 @@ def plot_magnitudes(result: MonteCarloResult,
                 if e.size:
                     x.append(s.delta + (k - 0.5 * (len(variants) - 1)) * 0.01)
                     q = np.quantile(e, [0.05, 0.5, 0.95])
-                    lo.append(q[1] - q[0]); med.append(q[1]); hi.append(q[2] - q[1])
+                    lo.append(q[1] - q[0])
+                    med.append(q[1])
+                    hi.append(q[2] - q[1])
             ax.errorbar(x, med, yerr=[lo, hi], fmt="o", capsize=3, label=v)
         lim = [-0.6, 0.6]
         ax.plot(lim, lim, color="0.5", lw=0.8, ls=":")
@@ -140,9 +168,12 @@ def plot_magnitudes(result: MonteCarloResult,
     return fig
 
 
-def plot_held_isolation(result: MonteCarloResult, variants: Sequence[str] = ("paper", "structured"),
-                        scenarios: Collection[str] | None = None,
-                        horizon: float = 360.0) -> Figure:
+def plot_held_isolation(
+    result: MonteCarloResult,
+    variants: Sequence[str] = ("paper", "structured"),
+    scenarios: Collection[str] | None = None,
+    horizon: float = 360.0,
+) -> Figure:
     """Time-to-isolation curves: the fraction of runs whose isolation is correct and held to
     the end of the run, against the time after the fault (empirical CDF of
     ``held_isolation_s``; runs never held stay out), per scenario and variant.
@@ -160,8 +191,11 @@ def plot_held_isolation(result: MonteCarloResult, variants: Sequence[str] = ("pa
     plan = result.plan
     names = plan.variant_names
     variants = [v for v in variants if v in names]
-    scen = [s for s in plan.scenarios if s.parameter in plan.names] if scenarios is None else \
-        [s for s in plan.scenarios if s.name in scenarios]
+    scen = (
+        [s for s in plan.scenarios if s.parameter in plan.names]
+        if scenarios is None
+        else [s for s in plan.scenarios if s.name in scenarios]
+    )
     ncol = 4
     nrow = max(1, math.ceil(len(scen) / ncol))
     fig = _figure((3.0 * ncol, 2.3 * nrow))
@@ -180,13 +214,13 @@ def plot_held_isolation(result: MonteCarloResult, variants: Sequence[str] = ("pa
             ax.set_xlabel("time after the fault [s]")
         if j == 0:
             ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"Time to a correct isolation held to the end ({result.n_runs} runs per "
-                 "scenario)")
+    fig.suptitle(f"Time to a correct isolation held to the end ({result.n_runs} runs per scenario)")
     return fig
 
 
-def write_outputs(result: MonteCarloResult, out_dir: str | os.PathLike[str],
-                  plots: bool = True) -> dict[str, Any]:
+def write_outputs(
+    result: MonteCarloResult, out_dir: str | os.PathLike[str], plots: bool = True
+) -> dict[str, Any]:
     """Write ``runs.csv``, ``summary.json`` and (optionally) the PNG plots into ``out_dir``,
     each file atomically.
 
@@ -208,12 +242,14 @@ def write_outputs(result: MonteCarloResult, out_dir: str | os.PathLike[str],
             figs["delays.png"] = plot_delays(result, v)
             if summary["variants"][v]["confusion"]:
                 figs["confusion.png"] = plot_confusion(summary, v)
-            if any(s.parameter in result.plan.names for s in result.plan.scenarios) \
-                    and summary["variants"][v]["confusion"]:
+            if (
+                any(s.parameter in result.plan.names for s in result.plan.scenarios)
+                and summary["variants"][v]["confusion"]
+            ):
                 figs["magnitudes.png"] = plot_magnitudes(result)
         for name, fig in figs.items():
             tmp = out / f".{name}.tmp.png"
             fig.savefig(tmp, dpi=110)
-            tmp.replace(out / name)                  # atomic, like the data files
+            tmp.replace(out / name)  # atomic, like the data files
             paths[name] = out / name
     return paths

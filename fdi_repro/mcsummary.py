@@ -59,18 +59,26 @@ def _roc_summary(result: MonteCarloResult) -> dict[str, Any]:
     if not nominal.any():
         return {"note": "no 'nominal' scenario: no false-alarm reference, ROC skipped"}
     paper = plan.limits.get("paper", plan.setup.nominal.limit)
-    ops = {"T2": paper, "Q": plan.q_limit, "T2 or Q": 1.0,
-           "constant-forgetting T2": plan.constant.limit if plan.constant else None,
-           "signal-pca T2": plan.signal.limit if plan.signal else None}
+    ops = {
+        "T2": paper,
+        "Q": plan.q_limit,
+        "T2 or Q": 1.0,
+        "constant-forgetting T2": plan.constant.limit if plan.constant else None,
+        "signal-pca T2": plan.signal.limit if plan.signal else None,
+    }
     fault_names = [s.name for s in plan.scenarios if s.is_fault]
     out: dict[str, Any] = {}
     for m, sc in result.roc.items():
         neg = sc["nominal_region"][nominal]
         neg_w = sc["fault_window"][nominal]
         pos_all = sc["after_fault"][~nominal]
-        d: dict[str, Any] = {"operating_threshold": ops.get(m), "per_scenario_auc": {},
-             "per_scenario_auc_matched_window": {}, "n_negative": int(neg.size),
-             "n_positive": int(pos_all.size)}
+        d: dict[str, Any] = {
+            "operating_threshold": ops.get(m),
+            "per_scenario_auc": {},
+            "per_scenario_auc_matched_window": {},
+            "n_negative": int(neg.size),
+            "n_positive": int(pos_all.size),
+        }
         for nm in fault_names:
             pos = sc["after_fault"][scen == nm]
             d["per_scenario_auc"][nm] = M.auc_rank(pos, neg)
@@ -78,21 +86,31 @@ def _roc_summary(result: MonteCarloResult) -> dict[str, Any]:
         if pos_all.size:
             fin = np.concatenate([neg, pos_all])
             fin = fin[np.isfinite(fin)]
-            grid = np.unique(np.quantile(fin, np.linspace(0, 1, 201))) if fin.size else np.array([0.0])
+            grid = (
+                np.unique(np.quantile(fin, np.linspace(0, 1, 201))) if fin.size else np.array([0.0])
+            )
             h, pfa, pd = M.roc_curve(pos_all, neg, np.concatenate([[np.inf], grid, [-np.inf]]))
             _, pfa_w, _ = M.roc_curve(pos_all, neg_w, h)
-            d.update(auc_pooled=M.auc_rank(pos_all, neg),
-                     auc_pooled_matched_window=M.auc_rank(pos_all, neg_w),
-                     curve={"threshold": h.tolist(), "pfa": pfa.tolist(), "pd": pd.tolist(),
-                            "pfa_matched_window": pfa_w.tolist()})
+            d.update(
+                auc_pooled=M.auc_rank(pos_all, neg),
+                auc_pooled_matched_window=M.auc_rank(pos_all, neg_w),
+                curve={
+                    "threshold": h.tolist(),
+                    "pfa": pfa.tolist(),
+                    "pd": pd.tolist(),
+                    "pfa_matched_window": pfa_w.tolist(),
+                },
+            )
             # every statistic at the same false-alarm probability: the fair comparison
             d["pd_at_pfa"] = {f"{p:g}": _pd_at(pfa, pd, p) for p in PFA_POINTS}
             d["pd_at_pfa_matched_window"] = {f"{p:g}": _pd_at(pfa_w, pd, p) for p in PFA_POINTS}
             if ops.get(m) is not None:
                 thr = ops[m]
-                d["operating_point"] = {"pfa": float(np.mean(neg > thr)),
-                                        "pd": float(np.mean(pos_all > thr)),
-                                        "pfa_matched_window": float(np.mean(neg_w > thr))}
+                d["operating_point"] = {
+                    "pfa": float(np.mean(neg > thr)),
+                    "pd": float(np.mean(pos_all > thr)),
+                    "pfa_matched_window": float(np.mean(neg_w > thr)),
+                }
         out[m] = d
     return out
 
@@ -112,17 +130,30 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
     plan = result.plan
     T = result.table
     names = plan.names
-    rng = np.random.default_rng(result.seed)         # the bootstrap of the rates
-    iso_cols = [f"{nm}{s}" for nm in names for s in "+-"] + ["unknown", "not yet", "none",
-                                                             "undetected"]
+    rng = np.random.default_rng(result.seed)  # the bootstrap of the rates
+    iso_cols = [f"{nm}{s}" for nm in names for s in "+-"] + [
+        "unknown",
+        "not yet",
+        "none",
+        "undetected",
+    ]
     fault_labels = list(dict.fromkeys(s.label for s in plan.scenarios if s.is_fault))
-    config = {"runs_per_scenario": result.n_runs, "seed": result.seed,
-              "scenarios": [s.name for s in plan.scenarios],
-              "variants": list(plan.variant_names), "workers": result.workers,
-              "chunk_size": result.chunk_size, "elapsed_s": result.elapsed_s,
-              "total_runs": result.n_runs * len(plan.scenarios)}
-    summary: dict[str, Any] = {"config": config, "setup": plan.describe(), "checks": {},
-                               "variants": {}}
+    config = {
+        "runs_per_scenario": result.n_runs,
+        "seed": result.seed,
+        "scenarios": [s.name for s in plan.scenarios],
+        "variants": list(plan.variant_names),
+        "workers": result.workers,
+        "chunk_size": result.chunk_size,
+        "elapsed_s": result.elapsed_s,
+        "total_runs": result.n_runs * len(plan.scenarios),
+    }
+    summary: dict[str, Any] = {
+        "config": config,
+        "setup": plan.describe(),
+        "checks": {},
+        "variants": {},
+    }
     for var in plan.variants:
         v = var.name
         sel = T["variant"] == v
@@ -131,12 +162,14 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
         nom = sel & (T["scenario"] == "nominal")
         for key, mask in (("nominal_runs", nom), ("all_runs_before_fault", sel)):
             if mask.any():
-                fa = M.false_alarm_rate(T["false_alarms"][mask], T["monitored_nominal_s"][mask],
-                                        rng=rng)
+                fa = M.false_alarm_rate(
+                    T["false_alarms"][mask], T["monitored_nominal_s"][mask], rng=rng
+                )
                 ff = T["first_false_alarm_s"][mask]
                 fa["first_false_alarm_time_s"] = M.quantile_summary(ff)
-                fa["fraction_of_first_alarms_before_60s"] = _f(
-                    np.mean(ff[np.isfinite(ff)] < 60.0)) if np.isfinite(ff).any() else None
+                fa["fraction_of_first_alarms_before_60s"] = (
+                    _f(np.mean(ff[np.isfinite(ff)] < 60.0)) if np.isfinite(ff).any() else None
+                )
                 vs.setdefault("false_alarms", {})[key] = fa
         for s in plan.scenarios:
             m = sel & (T["scenario"] == s.name)
@@ -169,27 +202,34 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
                         _frac(d, "held_fraction", np.isfinite(held))
                         d["held_isolation_s"] = M.quantile_summary(held)
                         # never-held runs count as infinitely late in this median
-                        d["median_time_to_held_isolation_s"] = _f(np.median(
-                            np.where(np.isfinite(held), held, np.inf)))
+                        d["median_time_to_held_isolation_s"] = _f(
+                            np.median(np.where(np.isfinite(held), held, np.inf))
+                        )
                         d["isolation_after_detection_s"] = M.quantile_summary(
-                            T["isolation_after_detection_s"][m])
+                            T["isolation_after_detection_s"][m]
+                        )
                         d["magnitude"] = M.magnitude_errors(T["magnitude"][m], s.delta)
-                    d["final_isolation"] = {lab: int(np.sum(T["label_end"][m] == lab))
-                                            for lab in iso_cols}
+                    d["final_isolation"] = {
+                        lab: int(np.sum(T["label_end"][m] == lab)) for lab in iso_cols
+                    }
             vs["scenarios"][s.name] = d
         if isolates and fault_labels:
             fm = sel & (T["true_label"] != "none")
             for key in LABEL_KEYS:
-                cm, rows, cols = M.confusion_matrix(T["true_label"][fm], T[key][fm],
-                                                    fault_labels, iso_cols)
+                cm, rows, cols = M.confusion_matrix(
+                    T["true_label"][fm], T[key][fm], fault_labels, iso_cols
+                )
                 vs["confusion"][key[6:]] = {"rows": rows, "cols": cols, "counts": cm.tolist()}
         summary["variants"][v] = vs
     summary["roc"] = _roc_summary(result)
     if "paper" in plan.variant_names and "T2" in result.roc and "note" not in summary["roc"]:
         nom = (T["variant"] == "paper") & (T["scenario"] == "nominal")
         summary["checks"]["roc_false_alarm_consistency"] = {
-            "paper_fraction_nominal_runs_with_false_alarm": float(np.mean(T["false_alarms"][nom] > 0)),
-            "roc_pfa_at_paper_limit": summary["roc"]["T2"].get("operating_point", {}).get("pfa")}
+            "paper_fraction_nominal_runs_with_false_alarm": float(
+                np.mean(T["false_alarms"][nom] > 0)
+            ),
+            "roc_pfa_at_paper_limit": summary["roc"]["T2"].get("operating_point", {}).get("pfa"),
+        }
     return to_jsonable(summary)
 
 
@@ -244,26 +284,36 @@ def headline(summary: Mapping[str, Any]) -> str:
     n = summary["config"]["runs_per_scenario"]
     for v, d in summary["variants"].items():
         fa = d.get("false_alarms", {}).get("nominal_runs")
-        fa_txt = (f"false alarms {fa['per_hour']:.3g}/h, {fa['fraction_runs']:.0%} "
-                  f"[{fa['fraction_runs_ci'][0]:.0%}, {fa['fraction_runs_ci'][1]:.0%}] of "
-                  f"{fa['n_runs']} fault-free runs" if fa else "")
+        fa_txt = (
+            f"false alarms {fa['per_hour']:.3g}/h, {fa['fraction_runs']:.0%} "
+            f"[{fa['fraction_runs_ci'][0]:.0%}, {fa['fraction_runs_ci'][1]:.0%}] of "
+            f"{fa['n_runs']} fault-free runs"
+            if fa
+            else ""
+        )
         lines.append(f"{v}: {fa_txt}")
         if v != "paper":
             continue
-        lines.append(f"  {'scenario':<16} {'detected':>16} {'median delay':>12} "
-                     f"{'correct 120 s after detection':>30} {'magnitude':>10}")
+        lines.append(
+            f"  {'scenario':<16} {'detected':>16} {'median delay':>12} "
+            f"{'correct 120 s after detection':>30} {'magnitude':>10}"
+        )
         for nm, s in d["scenarios"].items():
             if "detection_delay_s" not in s:
                 continue
             med = s["detection_delay_s"]["median"]
             mag = s.get("magnitude", {}).get("mean")
-            lines.append(f"  {nm:<16} {_pct_ci(s, 'detected_fraction'):>16} "
-                         f"{'-' if med is None else f'{med:.1f} s':>12} "
-                         f"{_pct_ci(s, 'correct_120s'):>30} "
-                         f"{'-' if mag is None else f'{mag:+.2f}':>10}")
+            lines.append(
+                f"  {nm:<16} {_pct_ci(s, 'detected_fraction'):>16} "
+                f"{'-' if med is None else f'{med:.1f} s':>12} "
+                f"{_pct_ci(s, 'correct_120s'):>30} "
+                f"{'-' if mag is None else f'{mag:+.2f}':>10}"
+            )
     for m, d in summary.get("roc", {}).items():
         if isinstance(d, dict) and "auc_pooled" in d:
-            lines.append(f"ROC AUC {m}: {d['auc_pooled']:.3f}; detection probability at 5 % "
-                         f"false alarms {d['pd_at_pfa']['0.05']:.0%}")
+            lines.append(
+                f"ROC AUC {m}: {d['auc_pooled']:.3f}; detection probability at 5 % "
+                f"false alarms {d['pd_at_pfa']['0.05']:.0%}"
+            )
     lines.append(f"({n} runs per scenario; [..] 95 % Wilson intervals)")
     return "\n".join(lines)

@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._validate import check_positive
 from .isolation import UNKNOWN
 from .scenarios import fault_label
-from ._validate import check_positive
 
 __all__ = [
     "first_onset_after",
@@ -67,7 +67,11 @@ def _steps(x, n: int, name: str, K: int | None = None) -> np.ndarray:
     """Broadcast a per-run sample index to shape (n,), as int64, checking the range."""
     arr = np.asarray(x)
     if not np.issubdtype(arr.dtype, np.integer):
-        if np.issubdtype(arr.dtype, np.floating) and np.all(np.isfinite(arr)) and np.all(arr == np.round(arr)):
+        if (
+            np.issubdtype(arr.dtype, np.floating)
+            and np.all(np.isfinite(arr))
+            and np.all(arr == np.round(arr))
+        ):
             arr = arr.astype(np.int64)
         else:
             raise ValueError(f"{name} must hold integer sample indices, got {x!r}")
@@ -136,8 +140,9 @@ def detection_delays(onset: ArrayLike, fault_step: ArrayLike, Ts: float) -> NDAr
     return np.where(det >= 0, (det - kf) * Ts, np.nan)
 
 
-def false_alarm_counts(onset: ArrayLike, start_step: ArrayLike,
-                       fault_step: ArrayLike) -> NDArray[np.int64]:
+def false_alarm_counts(
+    onset: ArrayLike, start_step: ArrayLike, fault_step: ArrayLike
+) -> NDArray[np.int64]:
     """Number of false alarms of each run.
 
     Plain-language definition: how many alarms start in the monitored fault-free part of the
@@ -156,8 +161,12 @@ def false_alarm_counts(onset: ArrayLike, start_step: ArrayLike,
     return (on & (k >= k0[:, None]) & (k < kf[:, None])).sum(axis=1).astype(np.int64)
 
 
-def false_alarm_rate(counts: ArrayLike, monitored_s: ArrayLike,
-                     rng: np.random.Generator | None = None, n_boot: int = 2000) -> dict[str, Any]:
+def false_alarm_rate(
+    counts: ArrayLike,
+    monitored_s: ArrayLike,
+    rng: np.random.Generator | None = None,
+    n_boot: int = 2000,
+) -> dict[str, Any]:
     """False-alarm rate over a set of runs.
 
     Plain-language definition: the total number of false alarms divided by the total monitored
@@ -195,10 +204,14 @@ def false_alarm_rate(counts: ArrayLike, monitored_s: ArrayLike,
         raise ValueError("monitored_s must be finite and >= 0")
     hours = float(t.sum()) / 3600.0
     total = int(c.sum())
-    out: dict[str, Any] = {"per_hour": total / hours if hours > 0 else float("nan"),
-           "fraction_runs": float(np.mean(c > 0)),
-           "fraction_runs_ci": list(wilson_interval(int(np.sum(c > 0)), c.size)),
-           "n_runs": int(c.size), "hours": hours, "count": total}
+    out: dict[str, Any] = {
+        "per_hour": total / hours if hours > 0 else float("nan"),
+        "fraction_runs": float(np.mean(c > 0)),
+        "fraction_runs_ci": list(wilson_interval(int(np.sum(c > 0)), c.size)),
+        "n_runs": int(c.size),
+        "hours": hours,
+        "count": total,
+    }
     if rng is not None and hours > 0:
         idx = rng.integers(0, c.size, size=(n_boot, c.size))
         tt = t[idx].sum(axis=1)
@@ -217,8 +230,9 @@ def missed_detections(delays: ArrayLike) -> NDArray[np.bool_]:
     return np.isnan(d)
 
 
-def quantile_summary(values: ArrayLike,
-                     quantiles: Sequence[float] = (0.05, 0.5, 0.95)) -> dict[str, Any]:
+def quantile_summary(
+    values: ArrayLike, quantiles: Sequence[float] = (0.05, 0.5, 0.95)
+) -> dict[str, Any]:
     """Median and quantiles of the finite entries of ``values`` (e.g. detection delays).
 
     Plain-language definition: among the runs where the quantity exists (not ``NaN``), the
@@ -252,8 +266,9 @@ def quantile_summary(values: ArrayLike,
 
 
 # --------------------------------------------------------------------------- isolation
-def first_match_after(codes: ArrayLike, from_step: ArrayLike,
-                      target: ArrayLike) -> NDArray[np.int64]:
+def first_match_after(
+    codes: ArrayLike, from_step: ArrayLike, target: ArrayLike
+) -> NDArray[np.int64]:
     """First sample at or after ``from_step`` where ``codes`` equals ``target``, per run.
 
     Parameters
@@ -281,9 +296,13 @@ def first_match_after(codes: ArrayLike, from_step: ArrayLike,
     return _first_true(mask)
 
 
-def isolation_delays(codes: ArrayLike, detection_step: ArrayLike, true_code: ArrayLike,
-                     fault_step: ArrayLike,
-                     Ts: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def isolation_delays(
+    codes: ArrayLike,
+    detection_step: ArrayLike,
+    true_code: ArrayLike,
+    fault_step: ArrayLike,
+    Ts: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Time to the first correct isolation, from the fault and from the detection [s].
 
     Plain-language definition: after the first alarm that follows the fault, the first sample
@@ -317,8 +336,9 @@ def isolation_delays(codes: ArrayLike, detection_step: ArrayLike, true_code: Arr
     return (np.where(ok, (hit - kf) * Ts, np.nan), np.where(ok, (hit - det) * Ts, np.nan))
 
 
-def values_at_offsets(x: ArrayLike, base_step: ArrayLike, offsets: Sequence[int],
-                      fill: bool | int | float = 0) -> np.ndarray:
+def values_at_offsets(
+    x: ArrayLike, base_step: ArrayLike, offsets: Sequence[int], fill: bool | int | float = 0
+) -> np.ndarray:
     """``x[i, base_step[i] + offset]`` per run and offset, ``fill`` where out of range.
 
     Plain-language definition: the value of a signal a fixed number of samples after an event
@@ -345,8 +365,9 @@ def values_at_offsets(x: ArrayLike, base_step: ArrayLike, offsets: Sequence[int]
     return out
 
 
-def code_labels(codes: ArrayLike, names: Sequence[str],
-                unknown_code: int | None = None) -> NDArray[np.str_]:
+def code_labels(
+    codes: ArrayLike, names: Sequence[str], unknown_code: int | None = None
+) -> NDArray[np.str_]:
     """Labels ``"R+"``, ``"Kp-"``... of isolation codes ``+-(j + 1)``; ``"none"`` for 0.
 
     Parameters
@@ -370,15 +391,21 @@ def code_labels(codes: ArrayLike, names: Sequence[str],
         raise ValueError(f"unknown_code must lie outside [-{p}, {p}], got {unknown_code}")
     if np.any(np.abs(c[~unk]) > p):
         raise ValueError(f"codes must lie in [-{p}, {p}], got {c.min()}..{c.max()}")
-    options = np.asarray([fault_label(nm, -1) for nm in reversed(names)] + ["none"]
-                         + [fault_label(nm, +1) for nm in names] + ["unknown"])
+    options = np.asarray(
+        [fault_label(nm, -1) for nm in reversed(names)]
+        + ["none"]
+        + [fault_label(nm, +1) for nm in names]
+        + ["unknown"]
+    )
     return options[np.where(unk, 2 * p + 1, np.clip(c, -p, p) + p)]
 
 
-def confusion_matrix(true_labels: ArrayLike, predicted: ArrayLike,
-                     rows: Sequence[str] | None = None,
-                     cols: Sequence[str] | None = None
-                     ) -> tuple[NDArray[np.int64], list[str], list[str]]:
+def confusion_matrix(
+    true_labels: ArrayLike,
+    predicted: ArrayLike,
+    rows: Sequence[str] | None = None,
+    cols: Sequence[str] | None = None,
+) -> tuple[NDArray[np.int64], list[str], list[str]]:
     """Counts of (true label, predicted label) pairs.
 
     Plain-language definition: entry ``[i, j]`` is the number of runs whose true fault is
@@ -400,7 +427,9 @@ def confusion_matrix(true_labels: ArrayLike, predicted: ArrayLike,
     t = np.asarray(true_labels).astype(str).ravel()
     p = np.asarray(predicted).astype(str).ravel()
     if t.shape != p.shape:
-        raise ValueError(f"true_labels and predicted must have the same length, got {t.size} and {p.size}")
+        raise ValueError(
+            f"true_labels and predicted must have the same length, got {t.size} and {p.size}"
+        )
     rows = sorted(set(t.tolist())) if rows is None else list(rows)
     cols = sorted(set(p.tolist())) if cols is None else list(cols)
     ri = {r: i for i, r in enumerate(rows)}
@@ -432,9 +461,13 @@ def magnitude_errors(estimates: ArrayLike, true_value: ArrayLike) -> dict[str, f
         nan = float("nan")
         return {"n": 0, "mean": nan, "bias": nan, "rmse": nan, "std": nan}
     err = e[ok] - tv[ok]
-    return {"n": int(ok.sum()), "mean": float(e[ok].mean()), "bias": float(err.mean()),
-            "rmse": float(np.sqrt(np.mean(err ** 2))),
-            "std": float(e[ok].std(ddof=1)) if ok.sum() > 1 else 0.0}
+    return {
+        "n": int(ok.sum()),
+        "mean": float(e[ok].mean()),
+        "bias": float(err.mean()),
+        "rmse": float(np.sqrt(np.mean(err**2))),
+        "std": float(e[ok].std(ddof=1)) if ok.sum() > 1 else 0.0,
+    }
 
 
 # --------------------------------------------------------------------------- ROC
@@ -460,9 +493,9 @@ def interval_max(x: ArrayLike, start: ArrayLike, stop: ArrayLike) -> NDArray[np.
     return out
 
 
-def roc_curve(positive: ArrayLike, negative: ArrayLike,
-              thresholds: ArrayLike | None = None
-              ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+def roc_curve(
+    positive: ArrayLike, negative: ArrayLike, thresholds: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Receiver operating characteristic of a score thresholded as ``score > h``.
 
     Plain-language definition: for each threshold ``h``, the detection probability is the
@@ -539,8 +572,9 @@ def auc_rank(positive: ArrayLike, negative: ArrayLike) -> float:
 
 
 # --------------------------------------------------------------------------- intervals
-def wilson_interval(successes: int | np.integer[Any], n: int | np.integer[Any],
-                    confidence: float = 0.95) -> tuple[float, float]:
+def wilson_interval(
+    successes: int | np.integer[Any], n: int | np.integer[Any], confidence: float = 0.95
+) -> tuple[float, float]:
     """Wilson score interval of a binomial proportion ``successes / n``.
 
     Plain-language definition: the range of true proportions that are compatible, at the given
@@ -575,8 +609,9 @@ def wilson_interval(successes: int | np.integer[Any], n: int | np.integer[Any],
     return float(max(0.0, mid - half)), float(min(1.0, mid + half))
 
 
-def poisson_rate_interval(count: int | np.integer[Any], exposure: float,
-                          confidence: float = 0.95) -> tuple[float, float]:
+def poisson_rate_interval(
+    count: int | np.integer[Any], exposure: float, confidence: float = 0.95
+) -> tuple[float, float]:
     """Exact (Garwood) interval of a Poisson rate ``count / exposure``.
 
     Plain-language definition: the range of event rates (e.g. false alarms per hour) compatible
@@ -621,7 +656,7 @@ def median_interval(values: ArrayLike, level: float = 0.95) -> tuple[float, floa
     if n == 0:
         return float("nan"), float("nan")
     a = (1.0 - level) / 2.0
-    j = int(stats.binom.ppf(a, n, 0.5))          # P(B <= j - 1) <= a
+    j = int(stats.binom.ppf(a, n, 0.5))  # P(B <= j - 1) <= a
     k = int(n - j)
     if j < 1 or k > n:
         return float("nan"), float("nan")
@@ -630,19 +665,46 @@ def median_interval(values: ArrayLike, level: float = 0.95) -> tuple[float, floa
 
 # --------------------------------------------------------------------------- per-run table
 #: Columns of :func:`run_metrics`, in order.
-RUN_METRICS = ("detected", "detection_delay_s", "false_alarms", "monitored_nominal_s",
-               "first_false_alarm_s", "isolated_parameter", "isolated_sign",
-               "isolation_delay_s", "isolation_after_detection_s", "held_isolation_s",
-               "label_1s", "label_30s", "label_120s", "label_end", "label_majority",
-               "named_template", "correct_fraction", "magnitude", "magnitude_error",
-               "detected_fraction_after")
+RUN_METRICS = (
+    "detected",
+    "detection_delay_s",
+    "false_alarms",
+    "monitored_nominal_s",
+    "first_false_alarm_s",
+    "isolated_parameter",
+    "isolated_sign",
+    "isolation_delay_s",
+    "isolation_after_detection_s",
+    "held_isolation_s",
+    "label_1s",
+    "label_30s",
+    "label_120s",
+    "label_end",
+    "label_majority",
+    "named_template",
+    "correct_fraction",
+    "magnitude",
+    "magnitude_error",
+    "detected_fraction_after",
+)
 
 
-def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_step: int,
-                Ts: float, names: Sequence[str], true_code: ArrayLike, true_delta: ArrayLike,
-                fi: ArrayLike | None = None, fi_from: int = 0, fm_tail: ArrayLike | None = None,
-                an_tail: ArrayLike | None = None, horizons: Sequence[float] = (1.0, 30.0, 120.0),
-                magnitude_tail: ArrayLike | None = None) -> dict[str, np.ndarray]:
+def run_metrics(
+    onset: ArrayLike,
+    fd: ArrayLike,
+    fault_step: ArrayLike,
+    start_step: int,
+    Ts: float,
+    names: Sequence[str],
+    true_code: ArrayLike,
+    true_delta: ArrayLike,
+    fi: ArrayLike | None = None,
+    fi_from: int = 0,
+    fm_tail: ArrayLike | None = None,
+    an_tail: ArrayLike | None = None,
+    horizons: Sequence[float] = (1.0, 30.0, 120.0),
+    magnitude_tail: ArrayLike | None = None,
+) -> dict[str, np.ndarray]:
     """Every per-run number of a diagnosed batch (the one definition of them all).
 
     Used by :func:`fdi_repro.experiments.summarize` (the book's single runs) and by the Monte
@@ -703,30 +765,41 @@ def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_st
     first_fa = first_onset_after(pre, arm)
     after = np.arange(K)[None, :] >= np.where(det >= 0, det, K)[:, None]
     cnt = after.sum(axis=1)
-    out = {"detected": det >= 0,
-           "detection_delay_s": np.where(det >= 0, (det - kf) * Ts, np.nan),
-           "false_alarms": false_alarm_counts(onset, arm, kf),
-           "monitored_nominal_s": (kf - arm) * Ts,
-           "first_false_alarm_s": np.where(first_fa >= 0, first_fa * Ts, np.nan),
-           "detected_fraction_after": np.where(det >= 0, (fd & after).sum(axis=1)
-                                               / np.maximum(cnt, 1), 0.0)}
+    out = {
+        "detected": det >= 0,
+        "detection_delay_s": np.where(det >= 0, (det - kf) * Ts, np.nan),
+        "false_alarms": false_alarm_counts(onset, arm, kf),
+        "monitored_nominal_s": (kf - arm) * Ts,
+        "first_false_alarm_s": np.where(first_fa >= 0, first_fa * Ts, np.nan),
+        "detected_fraction_after": np.where(
+            det >= 0, (fd & after).sum(axis=1) / np.maximum(cnt, 1), 0.0
+        ),
+    }
     nan = np.full(n, np.nan)
     if fi is None:
         lab = np.where(det >= 0, "none", "undetected").astype(object)
         for h in horizons:
             out[f"label_{h:g}s"] = lab.copy()
-        out.update(isolated_parameter=np.full(n, "", dtype=object),
-                   isolated_sign=np.zeros(n, dtype=np.int64), isolation_delay_s=nan,
-                   isolation_after_detection_s=nan.copy(), held_isolation_s=nan.copy(),
-                   named_template=np.zeros(n, dtype=bool), correct_fraction=nan.copy(),
-                   magnitude=nan.copy(), magnitude_error=nan.copy(),
-                   unknown_ever=np.zeros(n, dtype=bool),
-                   label_end=lab.copy(), label_majority=lab.copy())
+        out.update(
+            isolated_parameter=np.full(n, "", dtype=object),
+            isolated_sign=np.zeros(n, dtype=np.int64),
+            isolation_delay_s=nan,
+            isolation_after_detection_s=nan.copy(),
+            held_isolation_s=nan.copy(),
+            named_template=np.zeros(n, dtype=bool),
+            correct_fraction=nan.copy(),
+            magnitude=nan.copy(),
+            magnitude_error=nan.copy(),
+            unknown_ever=np.zeros(n, dtype=bool),
+            label_end=lab.copy(),
+            label_majority=lab.copy(),
+        )
         for nm in names:
             out[f"magnitude_{nm}"] = nan.copy()
             out[f"angle_{nm}"] = nan.copy()
         return {k: out[k] for k in RUN_METRICS if k in out} | {
-            k: v for k, v in out.items() if k not in RUN_METRICS}
+            k: v for k, v in out.items() if k not in RUN_METRICS
+        }
     fi = np.asarray(fi, dtype=np.int64)
     if fi.ndim != 2 or fi.shape[0] != n or fi.shape[1] != K - fi_from:
         raise ValueError(f"fi must have shape ({n}, {K - fi_from}), got {fi.shape}")
@@ -735,8 +808,9 @@ def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_st
     det_k = np.where(det >= 0, det - fi_from, -1)
     d_from, d_after = isolation_delays(np.where(unk, 0, fi), det_k, tc, kf - fi_from, Ts)
     last = fi[:, -1]
-    out["isolated_parameter"] = np.array(["unknown" if c == UNKNOWN else names[abs(c) - 1]
-                                          if c else "" for c in last], dtype=object)
+    out["isolated_parameter"] = np.array(
+        ["unknown" if c == UNKNOWN else names[abs(c) - 1] if c else "" for c in last], dtype=object
+    )
     out["isolated_sign"] = np.where(last == UNKNOWN, 0, np.sign(last)).astype(np.int64)
     out["isolation_delay_s"] = d_from
     out["isolation_after_detection_s"] = d_after
@@ -744,8 +818,9 @@ def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_st
     post = np.arange(fi.shape[1])[None, :] >= (kf - fi_from)[:, None]
     wrong = (fi != tc[:, None]) & post
     anyw = wrong.any(axis=1)
-    last_wrong = np.where(anyw, fi.shape[1] - 1 - np.argmax(wrong[:, ::-1], axis=1),
-                          (kf - fi_from) - 1)
+    last_wrong = np.where(
+        anyw, fi.shape[1] - 1 - np.argmax(wrong[:, ::-1], axis=1), (kf - fi_from) - 1
+    )
     held = (tc != 0) & (last_wrong < fi.shape[1] - 1) & (kf < K)
     out["held_isolation_s"] = np.where(held, (last_wrong + 1 - (kf - fi_from)) * Ts, np.nan)
     out["named_template"] = np.any((fi != 0) & ~unk & post, axis=1)
@@ -764,24 +839,25 @@ def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_st
     cand = [c for j in range(p) for c in (j + 1, -(j + 1))] + [UNKNOWN]
     counts = np.stack([((fi == c) & aft).sum(axis=1) for c in cand], axis=1)
     best = np.array(cand)[np.argmax(counts, axis=1)]
-    maj = code_labels(np.where(counts.max(axis=1) > 0, best, 0), names,
-                      unknown_code=UNKNOWN).astype(object)
+    maj = code_labels(
+        np.where(counts.max(axis=1) > 0, best, 0), names, unknown_code=UNKNOWN
+    ).astype(object)
     maj[det_k < 0] = "undetected"
     out["label_majority"] = maj
     # fraction of the detected samples after the fault at which fi names the true fault
     post = (np.arange(fi.shape[1])[None, :] >= (kf - fi_from)[:, None]) & fd[:, fi_from:]
     hits = ((fi == tc[:, None]) & post).sum(axis=1)
     npost = post.sum(axis=1)
-    out["correct_fraction"] = np.where((det >= 0) & (tc != 0),
-                                       np.where(npost > 0, hits / np.maximum(npost, 1), 0.0),
-                                       np.nan)
+    out["correct_fraction"] = np.where(
+        (det >= 0) & (tc != 0), np.where(npost > 0, hits / np.maximum(npost, 1), 0.0), np.nan
+    )
     col = np.abs(tc) - 1
     has = tc != 0
     if fm_tail is None and magnitude_tail is not None:
         mt = np.asarray(magnitude_tail, dtype=float)
         if mt.ndim != 2 or mt.shape[0] != n:
             raise ValueError(f"magnitude_tail must have shape ({n}, T), got {mt.shape}")
-        with warnings.catch_warnings():            # all-NaN rows: "mean of empty slice"
+        with warnings.catch_warnings():  # all-NaN rows: "mean of empty slice"
             warnings.simplefilter("ignore", RuntimeWarning)
             mag = np.where(has & np.isfinite(mt).any(axis=1), np.nanmean(mt, axis=1), np.nan)
         out["magnitude"] = mag
@@ -790,7 +866,8 @@ def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_st
             out[f"magnitude_{nm}"] = np.full(n, np.nan)
             out[f"angle_{nm}"] = np.full(n, np.nan)
         return {k: out[k] for k in RUN_METRICS if k in out} | {
-            k: v for k, v in out.items() if k not in RUN_METRICS}
+            k: v for k, v in out.items() if k not in RUN_METRICS
+        }
     if fm_tail is None or an_tail is None:
         raise ValueError("fm_tail and an_tail (or magnitude_tail) are required with fi")
     fm_mean = np.asarray(fm_tail, dtype=float).mean(axis=1)
@@ -804,4 +881,5 @@ def run_metrics(onset: ArrayLike, fd: ArrayLike, fault_step: ArrayLike, start_st
         out[f"magnitude_{nm}"] = fm_mean[:, j]
         out[f"angle_{nm}"] = an_mean[:, j]
     return {k: out[k] for k in RUN_METRICS if k in out} | {
-        k: v for k, v in out.items() if k not in RUN_METRICS}
+        k: v for k, v in out.items() if k not in RUN_METRICS
+    }

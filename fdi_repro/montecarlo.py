@@ -76,35 +76,62 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import metrics as M
 from ._validate import check_int, check_positive
+from .arming import settled_arm
 from .detection import latch
-from .diagnosis import (DiagnosisConfig, NominalModel, OnlineResult, isolation_signals,
-                        online_arx, threshold, train_nominal)
+from .diagnosis import (
+    DiagnosisConfig,
+    NominalModel,
+    OnlineResult,
+    isolation_signals,
+    online_arx,
+    threshold,
+    train_nominal,
+)
 from .experiments import DEFAULT_SEED, Setup, setup
 from .isolation import InfluenceMatrix
 from .pca import q_limit_window
 from .rls import ForgettingSchedule
-from .scenarios import (DEFAULT_SCENARIOS, FAULT_TIME, Scenario, ScenarioSpec, check_scenarios,
-                        parse_scenario, run_seed)
-from .arming import settled_arm
+from .scenarios import (
+    DEFAULT_SCENARIOS,
+    FAULT_TIME,
+    Scenario,
+    ScenarioSpec,
+    check_scenarios,
+    parse_scenario,
+    run_seed,
+)
 from .signalpca import SignalPCADetector, signal_pca_detector
-from .structured import StructuredModel, fit_structured, run_structured
 from .simulation import LoopConfig, simulate
+from .structured import StructuredModel, fit_structured, run_structured
 from .variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
 
 __all__ = [
-    "MonteCarloPlan", "build_plan", "run_chunk", "MonteCarloResult", "run_montecarlo",
-    "COLUMNS", "ROC_METHODS",
+    "MonteCarloPlan",
+    "build_plan",
+    "run_chunk",
+    "MonteCarloResult",
+    "run_montecarlo",
+    "COLUMNS",
+    "ROC_METHODS",
     # re-exported for convenience: the scenario and variant vocabularies
-    "Scenario", "parse_scenario", "DEFAULT_SCENARIOS", "run_seed", "VARIANTS",
-    "DEFAULT_VARIANTS", "Variant",
+    "Scenario",
+    "parse_scenario",
+    "DEFAULT_SCENARIOS",
+    "run_seed",
+    "VARIANTS",
+    "DEFAULT_VARIANTS",
+    "Variant",
 ]
 
 #: ROC statistics.
 ROC_METHODS = ("T2", "Q", "T2 or Q", "constant-forgetting T2", "signal-pca T2")
 
 #: Columns of the per-run table (one row per run x variant), in CSV order.
-COLUMNS = ("scenario", "parameter", "factor", "true_delta", "true_label", "run", "seed",
-           "variant") + M.RUN_METRICS + ("score_nominal_region", "score_after_fault")
+COLUMNS = (
+    ("scenario", "parameter", "factor", "true_delta", "true_label", "run", "seed", "variant")
+    + M.RUN_METRICS
+    + ("score_nominal_region", "score_after_fault")
+)
 
 
 # --------------------------------------------------------------------------- plan
@@ -205,36 +232,52 @@ class MonteCarloPlan:
         """JSON-able description of the off-line part."""
         nom = self.setup.nominal
         d: dict[str, Any] = {
-             "eigenvalues": nom.pca.eigenvalues.tolist(), "n_components": nom.pca.n_components,
-             "n_training_samples": int(nom.samples.shape[0]),
-             "t2_limits": {k: float(v) for k, v in self.limits.items()},
-             "q_limit": float(self.q_limit), "influence_names": list(self.names),
-             "omega_central": self.imx["central"].Omega.tolist(),
-             "omega_secant_1.5": self.imx["secant"].Omega.tolist(),
-             "angle_R_Kp_deg": self.setup.imx.angle_between(*self.names[:2])
-             if len(self.names) >= 2 else None,
-             "arm_s": self.arm * self.Ts, "fault_time_s": self.fault_time,
-             "duration_s": self.K * self.Ts, "Ts": self.Ts,
-             "roc_window_s": self.roc_window, "horizons_s": list(self.horizons),
-             "tail_s": self.tail}
+            "eigenvalues": nom.pca.eigenvalues.tolist(),
+            "n_components": nom.pca.n_components,
+            "n_training_samples": int(nom.samples.shape[0]),
+            "t2_limits": {k: float(v) for k, v in self.limits.items()},
+            "q_limit": float(self.q_limit),
+            "influence_names": list(self.names),
+            "omega_central": self.imx["central"].Omega.tolist(),
+            "omega_secant_1.5": self.imx["secant"].Omega.tolist(),
+            "angle_R_Kp_deg": self.setup.imx.angle_between(*self.names[:2])
+            if len(self.names) >= 2
+            else None,
+            "arm_s": self.arm * self.Ts,
+            "fault_time_s": self.fault_time,
+            "duration_s": self.K * self.Ts,
+            "Ts": self.Ts,
+            "roc_window_s": self.roc_window,
+            "horizons_s": list(self.horizons),
+            "tail_s": self.tail,
+        }
         if self.constant is not None:
-            lam = self.constant_cfg.forgetting       # a float (build_plan); None for a schedule
-            d["constant_forgetting"] = {"lambda": None if isinstance(lam, ForgettingSchedule)
-                                        else float(lam),
-                                        "eigenvalues": self.constant.pca.eigenvalues.tolist(),
-                                        "limit": float(self.constant.limit)}
+            lam = self.constant_cfg.forgetting  # a float (build_plan); None for a schedule
+            d["constant_forgetting"] = {
+                "lambda": None if isinstance(lam, ForgettingSchedule) else float(lam),
+                "eigenvalues": self.constant.pca.eigenvalues.tolist(),
+                "limit": float(self.constant.limit),
+            }
         if self.signal is not None:
-            d["signal_pca"] = {"lags": self.signal.lags, "n_features": self.signal.pca.n_features,
-                               "n_components": self.signal.pca.n_components,
-                               "eigenvalues": self.signal.pca.eigenvalues.tolist(),
-                               "limit": float(self.signal.limit)}
+            d["signal_pca"] = {
+                "lags": self.signal.lags,
+                "n_features": self.signal.pca.n_features,
+                "n_components": self.signal.pca.n_components,
+                "eigenvalues": self.signal.pca.eigenvalues.tolist(),
+                "limit": float(self.signal.limit),
+            }
         return d
 
 
-def build_plan(scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
-               variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
-               s: Setup | None = None, roc: bool = True, roc_window: float = 120.0,
-               signal_lags: int = 2, fault_time: float = FAULT_TIME) -> MonteCarloPlan:
+def build_plan(
+    scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
+    variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
+    s: Setup | None = None,
+    roc: bool = True,
+    roc_window: float = 120.0,
+    signal_lags: int = 2,
+    fault_time: float = FAULT_TIME,
+) -> MonteCarloPlan:
     """Build the off-line part once: one :func:`~fdi_repro.experiments.setup` and its derivatives.
 
     Parameters
@@ -266,18 +309,24 @@ def build_plan(scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCEN
         raise ValueError(f"s must be a Setup, got {type(s).__name__}")
     cfg = s.diagnosis
     if cfg.training != "separate":
-        raise ValueError("s: the Monte Carlo needs a nominal model trained on a separate run "
-                         f"(diagnosis.training = 'separate'), got {cfg.training!r}")
+        raise ValueError(
+            "s: the Monte Carlo needs a nominal model trained on a separate run "
+            f"(diagnosis.training = 'separate'), got {cfg.training!r}"
+        )
     loop = s.loop.nominal()
     if fault_time >= loop.duration:
-        raise ValueError(f"fault_time must be inside the run (< {loop.duration:g} s), got "
-                         f"{fault_time:g}")
+        raise ValueError(
+            f"fault_time must be inside the run (< {loop.duration:g} s), got {fault_time:g}"
+        )
     nom = s.nominal
     a, n = nom.pca.n_components, nom.samples.shape[0]
     k0, k1 = (int(round(t / loop.Ts)) for t in cfg.training_window)
     contiguous = nom.samples[: min(k1, loop.n_samples) - max(k0, cfg.order.start)]
-    limits = {v.name: threshold(replace(cfg, threshold=v.threshold), a, n, nom.pca, contiguous)
-              for v in var if v.estimator == "vff"}
+    limits = {
+        v.name: threshold(replace(cfg, threshold=v.threshold), a, n, nom.pca, contiguous)
+        for v in var
+        if v.estimator == "vff"
+    }
     q_limit = q_limit_window(nom.pca, contiguous, cfg.window, cfg.alpha, cfg.gain)
     sec = s.influence.secant["1.5"]
     imx = {"central": s.imx, "secant": InfluenceMatrix(sec.Omega, sec.names, nom.theta_nom)}
@@ -291,34 +340,57 @@ def build_plan(scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCEN
             signal = signal_pca_detector(train, cfg, signal_lags)
         if any(v.estimator == "structured" for v in var):
             structured = fit_structured(train, loop)
-    return MonteCarloPlan(setup=s, scenarios=scen, variants=var, limits=limits, q_limit=q_limit,
-                          imx=imx, constant=constant, constant_cfg=ccfg, signal=signal,
-                          structured=structured, roc=bool(roc), roc_window=roc_window,
-                          fault_time=fault_time)
+    return MonteCarloPlan(
+        setup=s,
+        scenarios=scen,
+        variants=var,
+        limits=limits,
+        q_limit=q_limit,
+        imx=imx,
+        constant=constant,
+        constant_cfg=ccfg,
+        signal=signal,
+        structured=structured,
+        roc=bool(roc),
+        roc_window=roc_window,
+        fault_time=fault_time,
+    )
 
 
 # --------------------------------------------------------------------------- one chunk
-def _isolation(plan: "MonteCarloPlan", theta_keep, fd, onset, imx: InfluenceMatrix, pca):
+def _isolation(plan: MonteCarloPlan, theta_keep, fd, onset, imx: InfluenceMatrix, pca):
     # the decision at every kept sample without trigonometry, angles and magnitudes in the
     # final tail only; the diagnosis configuration's isolation space, deviation and timing
     K, kk = theta_keep.shape[1], plan.keep_from
-    an, fm, fi = isolation_signals(theta_keep, fd[:, kk:], onset[:, kk:], imx, pca,
-                                   plan.setup.diagnosis, record_from=K - plan.ntail,
-                                   prior_onset=onset[:, :kk].any(axis=1))
+    an, fm, fi = isolation_signals(
+        theta_keep,
+        fd[:, kk:],
+        onset[:, kk:],
+        imx,
+        pca,
+        plan.setup.diagnosis,
+        record_from=K - plan.ntail,
+        prior_onset=onset[:, :kk].any(axis=1),
+    )
     return fi, fm, an
 
 
-def _scores(x: np.ndarray, arm: int, kf: np.ndarray, window: int,
-            fault_step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _scores(
+    x: np.ndarray, arm: int, kf: np.ndarray, window: int, fault_step: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ROC scores: max over [arm, kf) (nominal region), over [kf, kf + window) (after the
     fault; -inf for fault-free runs), and over [fault_step, fault_step + window) for every run
     (the same clock window in fault-free runs: the matched-window ROC)."""
-    return (M.interval_max(x, arm, kf), M.interval_max(x, kf, kf + window),
-            M.interval_max(x, fault_step, fault_step + window))
+    return (
+        M.interval_max(x, arm, kf),
+        M.interval_max(x, kf, kf + window),
+        M.interval_max(x, fault_step, fault_step + window),
+    )
 
 
-def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayLike,
-              seed: int) -> dict[str, Any]:
+def run_chunk(
+    plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayLike, seed: int
+) -> dict[str, Any]:
     """Simulate and diagnose one chunk of runs by every variant of ``plan``.
 
     Parameters
@@ -346,18 +418,35 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
     cfg = plan.setup.diagnosis
     names = plan.names
     kf = np.array([plan.fault_step if sc.is_fault else K for sc in scen], dtype=np.int64)
-    true_col = np.array([names.index(sc.parameter) if sc.parameter in names else -1
-                         for sc in scen], dtype=np.int64)
+    true_col = np.array(
+        [names.index(sc.parameter) if sc.parameter in names else -1 for sc in scen], dtype=np.int64
+    )
     true_delta = np.array([sc.delta for sc in scen])
     true_code = np.where(true_col >= 0, (true_col + 1) * np.sign(true_delta), 0).astype(np.int64)
     W = int(round(plan.roc_window / Ts))
     out: dict[str, Any] = {"seed": np.asarray(seeds, dtype=np.int64), "variants": {}, "roc": {}}
 
-    def columns(onset: NDArray[np.bool_], fd: NDArray[np.bool_],
-                iso: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> dict[str, np.ndarray]:
+    def columns(
+        onset: NDArray[np.bool_],
+        fd: NDArray[np.bool_],
+        iso: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    ) -> dict[str, np.ndarray]:
         fi, fm, an = iso if iso is not None else (None, None, None)
-        return M.run_metrics(onset, fd, kf, arm, Ts, names, true_code, true_delta, fi=fi,
-                             fi_from=kk, fm_tail=fm, an_tail=an, horizons=plan.horizons)
+        return M.run_metrics(
+            onset,
+            fd,
+            kf,
+            arm,
+            Ts,
+            names,
+            true_code,
+            true_delta,
+            fi=fi,
+            fi_from=kk,
+            fm_tail=fm,
+            an_tail=an,
+            horizons=plan.horizons,
+        )
 
     # ---- the VFF loop: one stacked row per detection rule that feeds back, plus the open row
     vff = [v for v in plan.variants if v.estimator == "vff"]
@@ -368,14 +457,24 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
     loops: dict[tuple[str | bool, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     pca = plan.setup.nominal.pca
 
-    def stacked(keys: list[tuple[str | bool, ...]], arm_at: int | NDArray[np.int64],
-                open_row: bool) -> OnlineResult:
+    def stacked(
+        keys: list[tuple[str | bool, ...]], arm_at: int | NDArray[np.int64], open_row: bool
+    ) -> OnlineResult:
         lims = [plan.limits[rep[k].name] for k in keys] + ([np.inf] if open_row else [])
         qlims = [plan.q_limit if k[1] else np.inf for k in keys] + ([np.inf] if open_row else [])
         qon = [bool(k[1]) for k in keys] + ([True] if open_row else [])
-        res = online_arx(rec, pca, cfg, lims, qlims, arm=arm_at, keep_from=kk, q_groups=qon,
-                         feedback=[True] * len(keys) + ([False] if open_row else []),
-                         trace=[False] * len(keys) + ([True] if open_row else []))
+        res = online_arx(
+            rec,
+            pca,
+            cfg,
+            lims,
+            qlims,
+            arm=arm_at,
+            keep_from=kk,
+            q_groups=qon,
+            feedback=[True] * len(keys) + ([False] if open_row else []),
+            trace=[False] * len(keys) + ([True] if open_row else []),
+        )
         for j, k in enumerate(keys):
             r = slice(j * n, (j + 1) * n)
             loops[k] = (res.theta[r], res.fd[r], res.onset[r])
@@ -384,14 +483,15 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
     if fixed or need_open:
         res = stacked(fixed, arm, need_open)
         if need_open:
-            cdo, qo = res.cd, res.q                  # the traced group: the open row
-            th_open = res.theta[len(fixed) * n:]
+            cdo, qo = res.cd, res.q  # the traced group: the open row
+            th_open = res.theta[len(fixed) * n :]
             valid = np.broadcast_to(np.arange(K) >= arm + cfg.window - 1, (n, K))
             if plan.roc:
                 out["roc"]["T2"] = _scores(cdo, arm, kf, W, plan.fault_step)
                 out["roc"]["Q"] = _scores(qo, arm, kf, W, plan.fault_step)
-                comb = np.maximum(cdo / plan.limits.get("paper", plan.setup.nominal.limit),
-                                  qo / plan.q_limit)
+                comb = np.maximum(
+                    cdo / plan.limits.get("paper", plan.setup.nominal.limit), qo / plan.q_limit
+                )
                 out["roc"]["T2 or Q"] = _scores(comb, arm, kf, W, plan.fault_step)
             for v in vff:
                 if not v.feedback:
@@ -402,8 +502,14 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
         if settled:
             # each run armed once its own estimator has settled: read off the open row
             latest = min(int(round(plan.settled_latest / Ts)), K - 1)
-            arm_runs = settled_arm(cdo, plan.setup.nominal.limit, cfg.window, arm,
-                                   max(latest, arm), plan.settled_fraction)
+            arm_runs = settled_arm(
+                cdo,
+                plan.setup.nominal.limit,
+                cfg.window,
+                arm,
+                max(latest, arm),
+                plan.settled_fraction,
+            )
             stacked(settled, arm_runs, False)
     isolated: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     for v in vff:
@@ -416,7 +522,7 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
                 isolated[ik] = _isolation(plan, th, fdv, onv, plan.imx[v.influence], pca)
             iso = isolated[ik]
         out["variants"][v.name] = columns(onv, fdv, iso)
-    loops.clear()        # free the estimates (clear, not del: the closure stacked() names it)
+    loops.clear()  # free the estimates (clear, not del: the closure stacked() names it)
     isolated.clear()
 
     # ---- the structured scheme: its own residuals, detection and isolation
@@ -425,9 +531,19 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
         for v in plan.variants:
             if v.estimator == "structured":
                 out["variants"][v.name] = M.run_metrics(
-                    sr.onset, sr.fd, kf, arm, Ts, names, true_code, true_delta,
-                    fi=sr.fi[:, kk:], fi_from=kk, magnitude_tail=sr.magnitude[:, -ntail:],
-                    horizons=plan.horizons)
+                    sr.onset,
+                    sr.fd,
+                    kf,
+                    arm,
+                    Ts,
+                    names,
+                    true_code,
+                    true_delta,
+                    fi=sr.fi[:, kk:],
+                    fi_from=kk,
+                    magnitude_tail=sr.magnitude[:, -ntail:],
+                    horizons=plan.horizons,
+                )
         del sr
 
     # ---- constant forgetting: its own nominal model, no feedback
@@ -437,10 +553,20 @@ def run_chunk(plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayL
         imx_c = InfluenceMatrix(plan.imx["central"].Omega, names, cn.theta_nom)
         for v in plan.variants:
             if v.estimator == "constant":
-                iso = None if v.influence is None else _isolation(
-                    plan, rc.theta, rc.fd, rc.onset,
-                    imx_c if v.influence == "central" else
-                    InfluenceMatrix(plan.imx[v.influence].Omega, names, cn.theta_nom), cn.pca)
+                iso = (
+                    None
+                    if v.influence is None
+                    else _isolation(
+                        plan,
+                        rc.theta,
+                        rc.fd,
+                        rc.onset,
+                        imx_c
+                        if v.influence == "central"
+                        else InfluenceMatrix(plan.imx[v.influence].Omega, names, cn.theta_nom),
+                        cn.pca,
+                    )
+                )
                 out["variants"][v.name] = columns(rc.onset, rc.fd, iso)
         out["roc"]["constant-forgetting T2"] = _scores(rc.cd, arm, kf, W, plan.fault_step)
         del rc
@@ -471,7 +597,8 @@ def _init_worker(plan_file: str, threads: int) -> None:
     with open(plan_file, "rb") as fh:
         _WORKER_PLAN = pickle.load(fh)
     import numba
-    numba.set_num_threads(threads)   # the processes share the cores; the kernels need not
+
+    numba.set_num_threads(threads)  # the processes share the cores; the kernels need not
 
 
 def _dump_plan(plan: MonteCarloPlan, directory: str) -> str:
@@ -537,8 +664,9 @@ class MonteCarloResult:
             m &= self.table["scenario"] == scenario
         return m
 
-    def column(self, name: str, variant: str | None = None,
-               scenario: str | None = None) -> np.ndarray:
+    def column(
+        self, name: str, variant: str | None = None, scenario: str | None = None
+    ) -> np.ndarray:
         """Values of column ``name`` for the selected rows."""
         if name not in self.table:
             raise ValueError(f"name must be a column of the table, got {name!r}")
@@ -554,23 +682,32 @@ class _Bar(Protocol):
 def _progress(total: int, enabled: bool) -> _Bar:
     """A tqdm bar over runs (renders in terminals and notebooks), or a no-op."""
     if not enabled:
+
         class _Null:
             def update(self, n: int) -> None:
                 pass
 
             def close(self) -> None:
                 pass
+
         return _Null()
     from tqdm.auto import tqdm
+
     return tqdm(total=total, unit="run", desc="montecarlo", smoothing=0.1)
 
 
-def run_montecarlo(n_runs: int,
-                   scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
-                   variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
-                   seed: int = DEFAULT_SEED, workers: int = 1, chunk_size: int = 500,
-                   plan: MonteCarloPlan | None = None, progress: bool = False,
-                   roc: bool = True, roc_window: float = 120.0) -> MonteCarloResult:
+def run_montecarlo(
+    n_runs: int,
+    scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
+    variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
+    seed: int = DEFAULT_SEED,
+    workers: int = 1,
+    chunk_size: int = 500,
+    plan: MonteCarloPlan | None = None,
+    progress: bool = False,
+    roc: bool = True,
+    roc_window: float = 120.0,
+) -> MonteCarloResult:
     """Monte Carlo evaluation: ``n_runs`` runs of every scenario, diagnosed by every variant.
 
     Parameters
@@ -613,8 +750,10 @@ def run_montecarlo(n_runs: int,
     si_all = np.repeat(np.arange(S), n_runs)
     ri_all = np.tile(np.arange(n_runs), S)
     total = si_all.size
-    tasks = [(si_all[a:a + chunk_size], ri_all[a:a + chunk_size], seed)
-             for a in range(0, total, chunk_size)]
+    tasks = [
+        (si_all[a : a + chunk_size], ri_all[a : a + chunk_size], seed)
+        for a in range(0, total, chunk_size)
+    ]
     bar = _progress(total, progress)
     t0 = time.perf_counter()
     results = []
@@ -632,9 +771,11 @@ def run_montecarlo(n_runs: int,
                 # ends this process and breaks the parent's pool (it raises, see below)
                 raise RuntimeError(
                     "run_montecarlo with workers > 1 was called inside a worker process: the "
-                    "script must start the run under `if __name__ == \"__main__\":`")
+                    'script must start the run under `if __name__ == "__main__":`'
+                )
             ctx = multiprocessing.get_context("spawn")
             import numba
+
             procs = min(workers, len(tasks))
             # the config attribute is set from the environment when numba is imported
             threads = max(1, numba.config.NUMBA_NUM_THREADS // procs)  # type: ignore[attr-defined]
@@ -643,18 +784,24 @@ def run_montecarlo(n_runs: int,
             # goes by file (CPython writes a spawned child's start-up data to a pipe while it
             # holds the read end, so a large payload blocks forever if the child dies early)
             try:
-                with tempfile.TemporaryDirectory(prefix="fdi-mc-") as tmp, \
-                        ProcessPoolExecutor(max_workers=procs, mp_context=ctx,
-                                            initializer=_init_worker,
-                                            initargs=(_dump_plan(plan, tmp), threads)) as pool:
+                with (
+                    tempfile.TemporaryDirectory(prefix="fdi-mc-") as tmp,
+                    ProcessPoolExecutor(
+                        max_workers=procs,
+                        mp_context=ctx,
+                        initializer=_init_worker,
+                        initargs=(_dump_plan(plan, tmp), threads),
+                    ) as pool,
+                ):
                     for t, r in zip(tasks, pool.map(_chunk_task, tasks)):
                         results.append(r)
                         bar.update(len(t[0]))
             except BrokenProcessPool as exc:
                 raise RuntimeError(
                     "a Monte Carlo worker process died; with workers > 1 the calling script "
-                    "must start the run under `if __name__ == \"__main__\":` (processes are "
-                    "spawned), or use workers=1") from exc
+                    'must start the run under `if __name__ == "__main__":` (processes are '
+                    "spawned), or use workers=1"
+                ) from exc
     finally:
         bar.close()
     elapsed = time.perf_counter() - t0
@@ -664,16 +811,21 @@ def run_montecarlo(n_runs: int,
 def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chunk_size):
     seeds = np.concatenate([r["seed"] for r in results])
     scen_names = np.array([plan.scenarios[i].name for i in si_all], dtype=object)
-    base = {"scenario": scen_names,
-            "parameter": np.array([plan.scenarios[i].parameter or "" for i in si_all], dtype=object),
-            "factor": np.array([plan.scenarios[i].factor for i in si_all]),
-            "true_delta": np.array([plan.scenarios[i].delta for i in si_all]),
-            "true_label": np.array([plan.scenarios[i].label for i in si_all], dtype=object),
-            "run": ri_all.astype(np.int64), "seed": seeds}
+    base = {
+        "scenario": scen_names,
+        "parameter": np.array([plan.scenarios[i].parameter or "" for i in si_all], dtype=object),
+        "factor": np.array([plan.scenarios[i].factor for i in si_all]),
+        "true_delta": np.array([plan.scenarios[i].delta for i in si_all]),
+        "true_label": np.array([plan.scenarios[i].label for i in si_all], dtype=object),
+        "run": ri_all.astype(np.int64),
+        "seed": seeds,
+    }
     table: dict = {}
     for v in plan.variant_names:
-        part = {k: np.concatenate([r["variants"][v][k] for r in results])
-                for k in results[0]["variants"][v]}
+        part = {
+            k: np.concatenate([r["variants"][v][k] for r in results])
+            for k in results[0]["variants"][v]
+        }
         part.update(base)
         part["variant"] = np.full(si_all.size, v, dtype=object)
         for k, x in part.items():
@@ -681,9 +833,21 @@ def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chu
     table = {k: np.concatenate(v) for k, v in table.items()}
     order = list(COLUMNS) + sorted(k for k in table if k not in COLUMNS)
     table = {k: table[k] for k in order if k in table}
-    roc = {m: {key: np.concatenate([r["roc"][m][j] for r in results])
-               for j, key in enumerate(("nominal_region", "after_fault", "fault_window"))}
-           for m in results[0]["roc"]}
-    return MonteCarloResult(plan=plan, n_runs=n_runs, seed=seed, table=table, roc=roc,
-                            roc_scenario=scen_names, elapsed_s=elapsed, workers=workers,
-                            chunk_size=chunk_size)
+    roc = {
+        m: {
+            key: np.concatenate([r["roc"][m][j] for r in results])
+            for j, key in enumerate(("nominal_region", "after_fault", "fault_window"))
+        }
+        for m in results[0]["roc"]
+    }
+    return MonteCarloResult(
+        plan=plan,
+        n_runs=n_runs,
+        seed=seed,
+        table=table,
+        roc=roc,
+        roc_scenario=scen_names,
+        elapsed_s=elapsed,
+        workers=workers,
+        chunk_size=chunk_size,
+    )

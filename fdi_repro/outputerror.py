@@ -57,8 +57,8 @@ PLANT_ORDER = ARXOrder(na=2, nb=2, nk=6)
 
 def _polys(theta: np.ndarray, order: ARXOrder) -> tuple[np.ndarray, np.ndarray]:
     """``(b, a)`` coefficient arrays of ``q^-nk B / F`` for :func:`scipy.signal.lfilter`."""
-    b = np.concatenate([np.zeros(order.nk), theta[order.na:]])
-    a = np.concatenate([[1.0], theta[:order.na]])
+    b = np.concatenate([np.zeros(order.nk), theta[order.na :]])
+    a = np.concatenate([[1.0], theta[: order.na]])
     return b, a
 
 
@@ -71,8 +71,9 @@ def _check_theta(theta: ArrayLike, order: ARXOrder) -> NDArray[np.float64]:
     return th
 
 
-def oe_filter(b: ArrayLike, a: ArrayLike, x: ArrayLike,
-              x0: ArrayLike | None = None) -> NDArray[np.float64]:
+def oe_filter(
+    b: ArrayLike, a: ArrayLike, x: ArrayLike, x0: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """Filter ``x`` (..., K) by ``b / a`` along time, starting at a steady state.
 
     The filter state is initialised as if the input had been constant at ``x0`` forever
@@ -95,8 +96,9 @@ def oe_filter(b: ArrayLike, a: ArrayLike, x: ArrayLike,
     return lfilter(b, a, x, axis=-1, zi=zi * level)[0]
 
 
-def oe_simulate(theta: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER,
-                y0: ArrayLike | None = None) -> NDArray[np.float64]:
+def oe_simulate(
+    theta: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER, y0: ArrayLike | None = None
+) -> NDArray[np.float64]:
     """Noise-free output ``yhat(k) = q^-nk B/F u(k)`` of an OE model, from steady state.
 
     Parameters
@@ -131,14 +133,14 @@ def oe_simulate(theta: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER,
 def _stable(theta: np.ndarray, order: ARXOrder) -> bool:
     if order.na == 0:
         return True
-    return bool(np.all(np.abs(np.roots(np.concatenate([[1.0], theta[:order.na]]))) < 1.0))
+    return bool(np.all(np.abs(np.roots(np.concatenate([[1.0], theta[: order.na]]))) < 1.0))
 
 
 def _burn_in(theta: np.ndarray, order: ARXOrder, decades: float = 10.0) -> int:
     """Samples for the slowest mode of ``1 / F`` to decay by ``exp(-decades)``."""
     if order.na == 0:
         return 0
-    rad = float(np.max(np.abs(np.roots(np.concatenate([[1.0], theta[:order.na]])))))
+    rad = float(np.max(np.abs(np.roots(np.concatenate([[1.0], theta[: order.na]])))))
     return 0 if rad == 0 else int(np.ceil(decades / -np.log(rad)))
 
 
@@ -149,9 +151,15 @@ def _pooled_ls(y: np.ndarray, u: np.ndarray, order: ARXOrder, start: int) -> np.
     return np.linalg.lstsq(Phi, Y, rcond=None)[0]
 
 
-def steiglitz_mcbride(y: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER,
-                      start: int | None = None, max_iter: int = 100, tol: float = 1e-10,
-                      strict: bool = True) -> tuple[NDArray[np.float64], int]:
+def steiglitz_mcbride(
+    y: ArrayLike,
+    u: ArrayLike,
+    order: ARXOrder = PLANT_ORDER,
+    start: int | None = None,
+    max_iter: int = 100,
+    tol: float = 1e-10,
+    strict: bool = True,
+) -> tuple[NDArray[np.float64], int]:
     """OE estimate by the Steiglitz–McBride iteration (prefiltered ARX least squares).
 
     Parameters
@@ -183,16 +191,19 @@ def steiglitz_mcbride(y: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER,
     y, u = _check_io(y, u, order, min_extra=0)
     k0 = order.start if start is None else check_int(start, "start", minimum=order.start)
     if y.shape[-1] - k0 < 2 * order.n_params:
-        raise ValueError(f"y is too short: {y.shape[-1] - k0} usable samples for "
-                         f"{order.n_params} parameters")
+        raise ValueError(
+            f"y is too short: {y.shape[-1] - k0} usable samples for {order.n_params} parameters"
+        )
     max_iter = check_int(max_iter, "max_iter", minimum=1)
     tol = check_positive(tol, "tol")
     theta = _pooled_ls(y, u, order, k0)
     for it in range(1, max_iter + 1):
         if not _stable(theta, order):
-            raise ValueError("y, u: the Steiglitz-McBride iterate has an unstable F; the data "
-                             "do not support an output-error model of this order")
-        a = np.concatenate([[1.0], theta[:order.na]])
+            raise ValueError(
+                "y, u: the Steiglitz-McBride iterate has an unstable F; the data "
+                "do not support an output-error model of this order"
+            )
+        a = np.concatenate([[1.0], theta[: order.na]])
         # the prefilters start at the (noisy) first sample held: skip their start-up transient
         k1 = max(k0, _burn_in(theta, order))
         if y.shape[-1] - k1 < 2 * order.n_params:
@@ -240,8 +251,9 @@ class OEModel:
         """``yhat0`` (..., K) driven by ``u`` from steady state (:func:`oe_simulate`)."""
         return oe_simulate(self.theta, u, self.order, y0)
 
-    def residual(self, y: ArrayLike,
-                 u: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def residual(
+        self, y: ArrayLike, u: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Simulation residual ``r0 = y - yhat0`` and ``yhat0``, both (..., K).
 
         ``yhat0`` starts from the steady state at the level of ``y[..., 0]``.
@@ -259,8 +271,14 @@ class OEModel:
         return regressor_matrix(yhat, u, self.order)
 
 
-def fit_oe(y: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER, skip: int | None = None,
-           max_iter: int = 100, tol: float = 1e-10) -> OEModel:
+def fit_oe(
+    y: ArrayLike,
+    u: ArrayLike,
+    order: ARXOrder = PLANT_ORDER,
+    skip: int | None = None,
+    max_iter: int = 100,
+    tol: float = 1e-10,
+) -> OEModel:
     """Identify a nominal :class:`OEModel` from fault-free records.
 
     Steiglitz–McBride (:func:`steiglitz_mcbride`); if it has not converged within
@@ -293,9 +311,16 @@ def fit_oe(y: ArrayLike, u: ArrayLike, order: ARXOrder = PLANT_ORDER, skip: int 
     if it >= max_iter:
         sol = least_squares(sim_error, theta, method="lm", x_scale="jac")
         if not (sol.success and _stable(sol.x, order)):
-            raise ValueError("y, u: neither Steiglitz-McBride nor the prediction-error fit "
-                             "found a stable output-error model")
+            raise ValueError(
+                "y, u: neither Steiglitz-McBride nor the prediction-error fit "
+                "found a stable output-error model"
+            )
         theta = sol.x
     r = sim_error(theta)
-    return OEModel(order=order, theta=theta, sigma=float(np.sqrt(np.mean(r ** 2))),
-                   n_samples=int(r.size), iterations=it)
+    return OEModel(
+        order=order,
+        theta=theta,
+        sigma=float(np.sqrt(np.mean(r**2))),
+        n_samples=int(r.size),
+        iterations=it,
+    )

@@ -44,11 +44,12 @@ def to_jsonable(obj: Any) -> Any:
         return x if math.isfinite(x) else None
     if obj is None or isinstance(obj, (str, int)):
         return obj
-    return repr(obj)            # e.g. a user's threshold callable or plant object
+    return repr(obj)  # e.g. a user's threshold callable or plant object
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[IO[str]], object],
-                 newline: str | None = None) -> Path:
+def atomic_write(
+    path: str | os.PathLike, write: Callable[[IO[str]], object], newline: str | None = None
+) -> Path:
     """Call ``write(fh)`` on a temporary text file beside ``path``, then rename it to ``path``.
 
     What ``write`` returns is not used.

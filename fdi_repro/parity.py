@@ -40,7 +40,7 @@ from ._validate import as_finite_array, check_positive
 __all__ = ["DEFAULT_SIGMA_FLOOR", "ControllerModel", "fit_controller", "controller_residual"]
 
 #: Quantisation noise of a 16-bit D/A converter on [0, 1]: 2^-16 / sqrt(12).
-DEFAULT_SIGMA_FLOOR = 2.0 ** -16 / math.sqrt(12.0)
+DEFAULT_SIGMA_FLOOR = 2.0**-16 / math.sqrt(12.0)
 
 
 @dataclass(frozen=True)
@@ -72,14 +72,16 @@ class ControllerModel:
             raise ValueError(f"u_min must be < u_max (finite), got {self.u_min!r}, {self.u_max!r}")
 
 
-def _signals(r: ArrayLike, y: ArrayLike, u: ArrayLike
-             ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+def _signals(
+    r: ArrayLike, y: ArrayLike, u: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     r = as_finite_array(r, "r")
     y = as_finite_array(y, "y")
     u = as_finite_array(u, "u")
     if r.ndim != 2 or r.shape != y.shape or r.shape != u.shape:
-        raise ValueError(f"r, y and u must have the same shape (N, K), got {r.shape}, "
-                         f"{y.shape}, {u.shape}")
+        raise ValueError(
+            f"r, y and u must have the same shape (N, K), got {r.shape}, {y.shape}, {u.shape}"
+        )
     if r.shape[1] < 3:
         raise ValueError(f"r is too short: needs at least 3 samples, got {r.shape[1]}")
     return r, y, u
@@ -92,8 +94,14 @@ def _valid(u: NDArray[np.float64], u_min: float, u_max: float) -> NDArray[np.boo
     return ok
 
 
-def fit_controller(r: ArrayLike, y: ArrayLike, u: ArrayLike, u_min: float = 0.0, u_max: float = 1.0,
-                   sigma_floor: float = DEFAULT_SIGMA_FLOOR) -> ControllerModel:
+def fit_controller(
+    r: ArrayLike,
+    y: ArrayLike,
+    u: ArrayLike,
+    u_min: float = 0.0,
+    u_max: float = 1.0,
+    sigma_floor: float = DEFAULT_SIGMA_FLOOR,
+) -> ControllerModel:
     """Least-squares ``(Kp, ki)`` of the parity relation from fault-free records.
 
     Parameters
@@ -115,12 +123,18 @@ def fit_controller(r: ArrayLike, y: ArrayLike, u: ArrayLike, u_min: float = 0.0,
     du = (u[:, 1:] - u[:, :-1])[ok[:, 1:]]
     (Kp, ki), *_ = np.linalg.lstsq(X, du, rcond=None)
     res = du - X @ np.array([Kp, ki])
-    return ControllerModel(Kp=float(Kp), ki=float(ki), u_min=float(u_min), u_max=float(u_max),
-                           sigma=max(float(np.sqrt(np.mean(res ** 2))), sigma_floor))
+    return ControllerModel(
+        Kp=float(Kp),
+        ki=float(ki),
+        u_min=float(u_min),
+        u_max=float(u_max),
+        sigma=max(float(np.sqrt(np.mean(res**2))), sigma_floor),
+    )
 
 
-def controller_residual(r: ArrayLike, y: ArrayLike, u: ArrayLike, model: ControllerModel
-                        ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+def controller_residual(
+    r: ArrayLike, y: ArrayLike, u: ArrayLike, model: ControllerModel
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
     """Parity residual ``eps_c``, the ``Kp`` signature ``psi`` and the validity mask.
 
     Parameters

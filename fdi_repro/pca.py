@@ -109,7 +109,8 @@ class PCAModel:
             raise ValueError(
                 f"n_components = {a} retains a zero eigenvalue "
                 f"(lambda_{a} = {float(eig[a - 1])!r}); "
-                "the T^2 statistic would divide by zero")
+                "the T^2 statistic would divide by zero"
+            )
         n = check_int(self.n_samples, "n_samples", minimum=a + 1)
         object.__setattr__(self, "mean", _readonly(mean))
         object.__setattr__(self, "scale", _readonly(scale))
@@ -161,7 +162,7 @@ class PCAModel:
             ``(theta - mean) / scale`` (dimensionless).
         """
         arr = self._check_theta(theta)
-        return (arr - self.mean) * (1.0 / self.scale)   # the detector kernel's arithmetic
+        return (arr - self.mean) * (1.0 / self.scale)  # the detector kernel's arithmetic
 
     def transform(self, theta: ArrayLike) -> np.ndarray:
         """Project parameter vectors on the scores space, ``T = X P`` (eq. (6)).
@@ -179,8 +180,13 @@ class PCAModel:
         arr = self._check_theta(theta)
         flat = np.ascontiguousarray(arr.reshape(-1, self.n_features))
         out = np.empty((flat.shape[0], self.n_components))
-        kernels.scores_series(flat, np.ascontiguousarray(self.mean), 1.0 / self.scale,
-                              np.ascontiguousarray(self.loadings), out)
+        kernels.scores_series(
+            flat,
+            np.ascontiguousarray(self.mean),
+            1.0 / self.scale,
+            np.ascontiguousarray(self.loadings),
+            out,
+        )
         return out.reshape(arr.shape[:-1] + (self.n_components,))
 
     def t2_from_scores(self, scores: ArrayLike) -> np.ndarray:
@@ -203,7 +209,7 @@ class PCAModel:
         flat = np.ascontiguousarray(arr.reshape(-1, a))
         out = np.empty(flat.shape[0])
         kernels.t2_series(flat, 1.0 / self.eigenvalues[:a], out)
-        return out.reshape(arr.shape[:-1])[()]      # a float for a single vector
+        return out.reshape(arr.shape[:-1])[()]  # a float for a single vector
 
     def t2(self, theta: ArrayLike) -> np.ndarray:
         """T² of parameter vectors: :meth:`transform` then :meth:`t2_from_scores` (eq. (6)-(7)).
@@ -246,8 +252,7 @@ def select_n_components(eigenvalues: ArrayLike, variance: float = 0.80) -> int:
     return min(a, eig.shape[0])
 
 
-def fit_pca(theta: ArrayLike, n_components: int | None = None,
-            variance: float = 0.80) -> PCAModel:
+def fit_pca(theta: ArrayLike, n_components: int | None = None, variance: float = 0.80) -> PCAModel:
     """Fit the nominal PCA model to ARX parameter samples (eq. (3)-(6)).
 
     Parameters
@@ -293,9 +298,10 @@ def fit_pca(theta: ArrayLike, n_components: int | None = None,
         cols = np.flatnonzero(const).tolist()
         raise ValueError(
             f"theta has zero-variance (constant) column(s) {cols}: the scaling of eq. (4) "
-            "divides by the standard deviation; drop the constant parameter(s)")
-    x = (arr - mean) / scale                                   # eq. (4)
-    _, sv, vt = np.linalg.svd(x, full_matrices=n < m)          # eq. (5) via SVD of X
+            "divides by the standard deviation; drop the constant parameter(s)"
+        )
+    x = (arr - mean) / scale  # eq. (4)
+    _, sv, vt = np.linalg.svd(x, full_matrices=n < m)  # eq. (5) via SVD of X
     eig = np.zeros(m)
     eig[: sv.shape[0]] = sv**2 / (n - 1)
     vec = vt.T.copy()
@@ -316,9 +322,11 @@ def fit_pca(theta: ArrayLike, n_components: int | None = None,
     if not eig[a - 1] > m * _EPS * eig[0]:
         raise ValueError(
             f"n_components = {a} retains a (numerically) zero eigenvalue "
-            f"lambda_{a} = {eig[a - 1]:.3g}; choose fewer components")
-    return PCAModel(mean=mean, scale=scale, eigenvalues=eig, eigenvectors=vec,
-                    n_components=a, n_samples=n)
+            f"lambda_{a} = {eig[a - 1]:.3g}; choose fewer components"
+        )
+    return PCAModel(
+        mean=mean, scale=scale, eigenvalues=eig, eigenvectors=vec, n_components=a, n_samples=n
+    )
 
 
 # ---------------------------------------------------------------------- thresholds
@@ -375,8 +383,9 @@ def t2_limit(a: int, n: int, alpha: float, gain: float = 1.0) -> float:
     return gain * t2_factor(a, n) * float(stats.f.ppf(1.0 - alpha, a, n - a))
 
 
-def t2_limit_paper(F: float = 12.97, gain: float = 1.2, a: int = 2, n: int = 15,
-                   apply_factor: bool = True) -> float:
+def t2_limit_paper(
+    F: float = 12.97, gain: float = 1.2, a: int = 2, n: int = 15, apply_factor: bool = True
+) -> float:
     """The paper's threshold, built from its printed table value ``F = 12.97`` (Sec. III.C).
 
     The paper states that ``F_alpha(a, n-a) = 12.97`` was read from an F table for
@@ -491,10 +500,13 @@ def t2_limit_chi2(a: int, alpha: float) -> float:
     return float(stats.chi2.ppf(1.0 - alpha, a))
 
 
-def f_table_lookup(value: float = 12.97, a: int | None = 2,
-                   alphas: Iterable[float] = (0.1, 0.05, 0.025, 0.01, 0.005, 0.001),
-                   dfs: Iterable[int] = range(2, 101),
-                   tol: float = 0.01) -> list[tuple[float, int, int, float]]:
+def f_table_lookup(
+    value: float = 12.97,
+    a: int | None = 2,
+    alphas: Iterable[float] = (0.1, 0.05, 0.025, 0.01, 0.005, 0.001),
+    dfs: Iterable[int] = range(2, 101),
+    tol: float = 0.01,
+) -> list[tuple[float, int, int, float]]:
     """Find which F-table entries ``F_alpha(df1, df2)`` match a printed value.
 
     Parameters
@@ -547,7 +559,8 @@ def q_limit_jackson_mudholkar(eigenvalues, a: int, alpha: float, gain: float = 1
     ``theta_i = sum_{j > a} lambda_j^i`` (i = 1, 2, 3), ``h0 = 1 - 2 theta_1 theta_3 /
     (3 theta_2^2)``, ``c`` the standard normal upper-``alpha`` quantile::
 
-        Q_alpha = theta_1 [c sqrt(2 theta_2 h0^2) / theta_1 + 1 + theta_2 h0 (h0 - 1) / theta_1^2]^(1/h0)
+        Q_alpha = theta_1 [c sqrt(2 theta_2 h0^2) / theta_1 + 1
+                           + theta_2 h0 (h0 - 1) / theta_1^2]^(1/h0)
 
     (Jackson & Mudholkar 1979; Jackson 2003, the paper's ref. [8]), times ``gain``.
 
@@ -569,12 +582,12 @@ def q_limit_jackson_mudholkar(eigenvalues, a: int, alpha: float, gain: float = 1
     alpha = check_probability(alpha, "alpha")
     gain = check_positive(gain, "gain")
     res = lam[a:]
-    t1, t2, t3 = (float(np.sum(res ** i)) for i in (1, 2, 3))
+    t1, t2, t3 = (float(np.sum(res**i)) for i in (1, 2, 3))
     if not t1 > 0:
         raise ValueError("eigenvalues: the residual eigenvalues are all zero")
-    h0 = 1.0 - 2.0 * t1 * t3 / (3.0 * t2 ** 2)
+    h0 = 1.0 - 2.0 * t1 * t3 / (3.0 * t2**2)
     c = float(stats.norm.ppf(1.0 - alpha))
-    base = c * math.sqrt(2.0 * t2 * h0 ** 2) / t1 + 1.0 + t2 * h0 * (h0 - 1.0) / t1 ** 2
+    base = c * math.sqrt(2.0 * t2 * h0**2) / t1 + 1.0 + t2 * h0 * (h0 - 1.0) / t1**2
     return gain * t1 * base ** (1.0 / h0)
 
 
@@ -643,8 +656,9 @@ def _satterthwaite(weights: np.ndarray, alpha: float) -> float:
     return g * float(stats.chi2.ppf(1.0 - alpha, h))
 
 
-def t2_limit_window(model: PCAModel, series: ArrayLike, L: int, alpha: float,
-                    gain: float = 1.0) -> float:
+def t2_limit_window(
+    model: PCAModel, series: ArrayLike, L: int, alpha: float, gain: float = 1.0
+) -> float:
     """Limit of the detector's statistic itself: the T^2 of the mean of ``L`` consecutive
     projected vectors (left side of eq. (7) applied to the window centroid).
 
@@ -674,11 +688,12 @@ def t2_limit_window(model: PCAModel, series: ArrayLike, L: int, alpha: float,
     return gain * _satterthwaite(c, alpha)
 
 
-def q_limit_window(model: PCAModel, series: ArrayLike, L: int, alpha: float,
-                   gain: float = 1.0) -> float:
-    """Limit of the Q statistic of the window mean: Jackson–Mudholkar (:func:`q_limit_jackson_mudholkar`)
-    with each residual eigenvalue ``lambda_j`` scaled by the window factor ``c_j`` of its
-    residual component (:func:`window_variance_factors`), i.e. for
+def q_limit_window(
+    model: PCAModel, series: ArrayLike, L: int, alpha: float, gain: float = 1.0
+) -> float:
+    """Limit of the Q statistic of the window mean: Jackson–Mudholkar
+    (:func:`q_limit_jackson_mudholkar`) with each residual eigenvalue ``lambda_j`` scaled by the
+    window factor ``c_j`` of its residual component (:func:`window_variance_factors`), i.e. for
     ``Q(x_bar) = sum_{j > a} lambda_j c_j chi2_1``.
 
     Parameters are those of :func:`t2_limit_window`.

@@ -23,8 +23,17 @@ import scipy.linalg
 
 from ._validate import check_positive
 
-__all__ = ["Plant", "DCMotor", "MOTOR_PARAMETERS", "motor_tf", "motor_state_space", "zoh",
-           "motor_zoh", "plant_zoh", "check_plant"]
+__all__ = [
+    "Plant",
+    "DCMotor",
+    "MOTOR_PARAMETERS",
+    "motor_tf",
+    "motor_state_space",
+    "zoh",
+    "motor_zoh",
+    "plant_zoh",
+    "check_plant",
+]
 
 #: Names of the physical parameters of :class:`DCMotor` (usable as fault targets).
 MOTOR_PARAMETERS = ("Km", "Kb", "L", "R", "J", "Kf")
@@ -55,24 +64,32 @@ class Plant(Protocol):
 
     def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]: ...
 
-    def scaled(self, name: str, factor: float) -> "Plant": ...
+    def scaled(self, name: str, factor: float) -> Plant: ...
 
 
 def check_plant(plant: object, name: str = "plant") -> Plant:
     """Return ``plant`` if it implements :class:`Plant` with consistent matrices, else raise."""
-    if type(plant) is DCMotor:         # validated by its own constructor (and the common case)
+    if type(plant) is DCMotor:  # validated by its own constructor (and the common case)
         return plant
     if not isinstance(plant, Plant):
-        raise ValueError(f"{name} must implement the Plant interface (parameter_names, "
-                         f"state_space(), scaled()), got {type(plant).__name__}")
+        raise ValueError(
+            f"{name} must implement the Plant interface (parameter_names, "
+            f"state_space(), scaled()), got {type(plant).__name__}"
+        )
     names = tuple(plant.parameter_names)
-    if not names or not all(isinstance(n, str) and n for n in names) or len(set(names)) != len(names):
+    if (
+        not names
+        or not all(isinstance(n, str) and n for n in names)
+        or len(set(names)) != len(names)
+    ):
         raise ValueError(f"{name}.parameter_names must be unique non-empty strings, got {names!r}")
     A, B, C = (np.asarray(m, dtype=float) for m in plant.state_space())
     n = A.shape[0] if A.ndim == 2 else -1
     if A.shape != (n, n) or B.shape != (n,) or C.shape != (n,) or n < 1:
-        raise ValueError(f"{name}.state_space() must return A (n, n), B (n,), C (n,), got "
-                         f"shapes {A.shape}, {B.shape}, {C.shape}")
+        raise ValueError(
+            f"{name}.state_space() must return A (n, n), B (n,), C (n,), got "
+            f"shapes {A.shape}, {B.shape}, {C.shape}"
+        )
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C))):
         raise ValueError(f"{name}.state_space() contains NaN or inf")
     return plant
@@ -118,7 +135,7 @@ class DCMotor:
         """Physical state-space matrices, see :func:`motor_state_space`."""
         return motor_state_space(self)
 
-    def scaled(self, name: str, factor: float) -> "DCMotor":
+    def scaled(self, name: str, factor: float) -> DCMotor:
         """Return a copy with parameter ``name`` multiplied by ``factor`` (e.g. ``"R", 1.5``)."""
         if name not in MOTOR_PARAMETERS:
             raise ValueError(f"name must be one of {MOTOR_PARAMETERS}, got {name!r}")

@@ -22,11 +22,11 @@ least :data:`HOLD` (80 %).  Readings are ranked by the number of the paper's cla
 then by the sum of their fractions (:func:`score`).
 
 The claims on the nominal PCA model (eigenvalues, explained variance, ``a = 2``) are judged on
-models trained on ``len(seeds)`` (at most :data:`MAX_TRAINING_RUNS`) fault-free training runs (seeds ``training_seed + i``; with
-``training="same-run"`` the on-line seeds themselves), the on-line rows on the diagnosed runs
-(one off-line model per reading, trained on ``training_seed``, as the paper's "only one PCA
-model has been build"); the F table, the sample count, the relay tuning and the stability of
-the linear loop do not depend on the noise.
+models trained on ``len(seeds)`` (at most :data:`MAX_TRAINING_RUNS`) fault-free training runs
+(seeds ``training_seed + i``; with ``training="same-run"`` the on-line seeds themselves), the
+on-line rows on the diagnosed runs (one off-line model per reading, trained on
+``training_seed``, as the paper's "only one PCA model has been build"); the F table, the sample
+count, the relay tuning and the stability of the linear loop do not depend on the noise.
 
 Design
 ------
@@ -85,10 +85,14 @@ import numpy as np
 
 from ._validate import check_int
 from .controller import PIController
-from .diagnosis import (DiagnosisConfig, NominalModel, isolation_signals, online_arx,
-                        train_nominal)
-from .experiments import (FAULT_TIME, RunSummary, experiment_config, nominal_model,
-                          summaries_from_metrics)
+from .diagnosis import DiagnosisConfig, NominalModel, isolation_signals, online_arx, train_nominal
+from .experiments import (
+    FAULT_TIME,
+    RunSummary,
+    experiment_config,
+    nominal_model,
+    summaries_from_metrics,
+)
 from .influence import INFLUENCE_READINGS, InfluenceSpec, influence_for, influence_study
 from .isolation import InfluenceMatrix
 from .loopdelay import spectral_radius
@@ -99,12 +103,40 @@ from .rls import ForgettingSchedule
 from .scenarios import fault_label
 from .simulation import LoopConfig, simulate
 
-__all__ = ["AxisValue", "Axis", "AXES", "AXIS_NAMES", "Claim", "CLAIMS", "CLAIM_IDS",
-           "PAPER_CLAIMS", "HOLD", "SCREEN_EFFECT", "Reading", "ReadingParts", "default_reading",
-           "check_axes", "ClaimScore", "ReadingResult", "score", "Runner", "search",
-           "SearchResult", "factorial", "one_axis_changes", "marginal_effects", "CLASSES",
-           "default_key", "EXPERIMENT_FACTORS", "run_claims", "dominates", "WORSE", "load_state",
-           "search_json", "search_csv_rows"]
+__all__ = [
+    "AxisValue",
+    "Axis",
+    "AXES",
+    "AXIS_NAMES",
+    "Claim",
+    "CLAIMS",
+    "CLAIM_IDS",
+    "PAPER_CLAIMS",
+    "HOLD",
+    "SCREEN_EFFECT",
+    "Reading",
+    "ReadingParts",
+    "default_reading",
+    "check_axes",
+    "ClaimScore",
+    "ReadingResult",
+    "score",
+    "Runner",
+    "search",
+    "SearchResult",
+    "factorial",
+    "one_axis_changes",
+    "marginal_effects",
+    "CLASSES",
+    "default_key",
+    "EXPERIMENT_FACTORS",
+    "run_claims",
+    "dominates",
+    "WORSE",
+    "load_state",
+    "search_json",
+    "search_csv_rows",
+]
 
 #: A claim holds under a reading when it holds on at least this fraction of the seeds.
 HOLD = 0.8
@@ -190,100 +222,211 @@ def _numbers(axis: Axis) -> Axis:
 
 
 _EQ9 = "eq. (9): Omega_j = d theta / d gamma_j at gamma = gamma^nom (a derivative, not a chord)"
-_EUCLID = ("II.E: 'well separated in the Euclidean space of feature vectors', the feature "
-           "vector being theta (and Fig. 5 draws them in the plane {a1; a2} of ARX parameters)")
+_EUCLID = (
+    "II.E: 'well separated in the Euclidean space of feature vectors', the feature "
+    "vector being theta (and Fig. 5 draws them in the plane {a1; a2} of ARX parameters)"
+)
 
 
 _RUN_AXES = (
-    _numbers(_ax("delay", "III.B, IV.A",
-        "an ARX(na=3, nb=2, nk=6) model was used relating the output signal y(k) and the "
-        "reference signal r(k) ... The PI controller cannot stabilize the system.", "loop",
-        ("5", "loop delay d = 5: with the ZOH the r -> y delay is 6 = nk (the only d that also "
-              "makes F1b unstable)"),
-        ("4", "d = 4: nk = 6 one sample longer than the loop's delay"),
-        ("6", "d = 6: nk = 6 one sample shorter than the loop's delay"))),
-    _ax("sensor_noise", "III.B",
+    _numbers(
+        _ax(
+            "delay",
+            "III.B, IV.A",
+            "an ARX(na=3, nb=2, nk=6) model was used relating the output signal y(k) and the "
+            "reference signal r(k) ... The PI controller cannot stabilize the system.",
+            "loop",
+            (
+                "5",
+                "loop delay d = 5: with the ZOH the r -> y delay is 6 = nk (the only d that also "
+                "makes F1b unstable)",
+            ),
+            ("4", "d = 4: nk = 6 one sample longer than the loop's delay"),
+            ("6", "d = 6: nk = 6 one sample shorter than the loop's delay"),
+        )
+    ),
+    _ax(
+        "sensor_noise",
+        "III.B",
         "the sensor has a gain of four in order to have a closed-loop unitary static gain. A "
-        "white noise signal with variance 1e-7 was added to the sensor.", "loop",
+        "white noise signal with variance 1e-7 was added to the sensor.",
+        "loop",
         ("output", "variance 1e-7 on the sensor's output y"),
-        ("input", "variance 1e-7 on the sensor's input, i.e. 16e-7 on y after the gain of four")),
-    _numbers(_ax("reference", "III.C",
-        "All the signals in the simulations were normalized to be in the range [0;1].", "loop",
-        ("0.5", "reference at the middle of the range"),
-        ("0.25", "a low operating point"),
-        ("0.65", "a high operating point (the actuator's steady output near its limit 1)"))),
-    _ax("antiwindup", "III.B", "A digital PI Controller, with anti-windup term, was implemented",
+        ("input", "variance 1e-7 on the sensor's input, i.e. 16e-7 on y after the gain of four"),
+    ),
+    _numbers(
+        _ax(
+            "reference",
+            "III.C",
+            "All the signals in the simulations were normalized to be in the range [0;1].",
+            "loop",
+            ("0.5", "reference at the middle of the range"),
+            ("0.25", "a low operating point"),
+            ("0.65", "a high operating point (the actuator's steady output near its limit 1)"),
+        )
+    ),
+    _ax(
+        "antiwindup",
+        "III.B",
+        "A digital PI Controller, with anti-windup term, was implemented",
         "loop",
         ("back-calculation", "back-calculation (tracking) with Tt = Ti"),
-        ("clamping", "conditional integration")),
-    _ax("initial", "II.D", "It is assumed that the system is working in steady-state", "loop",
+        ("clamping", "conditional integration"),
+    ),
+    _ax(
+        "initial",
+        "II.D",
+        "It is assumed that the system is working in steady-state",
+        "loop",
         ("steady", "the run starts at the operating point"),
-        ("rest", "the run starts with the motor at rest and the integrator empty",
-         "II.D: 'It is assumed that the system is working in steady-state'")),
-    _numbers(_ax("p0", "II.C", "The traditional RLS algorithm may be found in [13].", "offline",
-        ("1e3", "P(0) = 1e3 I, theta(0) = 0"), ("1e2", "P(0) = 1e2 I"), ("1e4", "P(0) = 1e4 I"))),
-    _numbers(_ax("startup", "II.C, III.C",
-        "a) the start-up (tau(k) = tau_s) ... around 2400 samples have been used.", "offline",
-        ("40", "start-up 2 tau_s = 40 s; nominal region 40-840 s (2400 samples)"),
-        ("20", "start-up tau_s = 20 s (2460 samples)"),
-        ("100", "start-up 100 s (2220 samples)"))),
-    _ax("training", "III.C",
+        (
+            "rest",
+            "the run starts with the motor at rest and the integrator empty",
+            "II.D: 'It is assumed that the system is working in steady-state'",
+        ),
+    ),
+    _numbers(
+        _ax(
+            "p0",
+            "II.C",
+            "The traditional RLS algorithm may be found in [13].",
+            "offline",
+            ("1e3", "P(0) = 1e3 I, theta(0) = 0"),
+            ("1e2", "P(0) = 1e2 I"),
+            ("1e4", "P(0) = 1e4 I"),
+        )
+    ),
+    _numbers(
+        _ax(
+            "startup",
+            "II.C, III.C",
+            "a) the start-up (tau(k) = tau_s) ... around 2400 samples have been used.",
+            "offline",
+            ("40", "start-up 2 tau_s = 40 s; nominal region 40-840 s (2400 samples)"),
+            ("20", "start-up tau_s = 20 s (2460 samples)"),
+            ("100", "start-up 100 s (2220 samples)"),
+        )
+    ),
+    _ax(
+        "training",
+        "III.C",
         "The nominal ARX parameters, theta^nom, have been estimated in the nominal region ... "
-        "Only one PCA model has been build, in off-line, for the nominal region.", "offline",
+        "Only one PCA model has been build, in off-line, for the nominal region.",
+        "offline",
         ("separate", "a separate fault-free run"),
-        ("same-run", "the nominal region (before 840 s) of the diagnosed runs themselves",
-         "III.C: 'Only one PCA model has been build, in off-line'")),
-    _ax("n_components", "II.D",
+        (
+            "same-run",
+            "the nominal region (before 840 s) of the diagnosed runs themselves",
+            "III.C: 'Only one PCA model has been build, in off-line'",
+        ),
+    ),
+    _ax(
+        "n_components",
+        "II.D",
         "the percent variance test is used ... In this work, was assumed that only the first "
-        "two principal components (a = 2) are retained in the PCA model", "offline",
+        "two principal components (a = 2) are retained in the PCA model",
+        "offline",
         ("variance-test", "a from the 80 % percent-variance test (a = 2 at d = 5)"),
-        ("2", "a = 2 whatever the test says")),
-    _ax("threshold", "III.C, IV.A",
+        ("2", "a = 2 whatever the test says"),
+    ),
+    _ax(
+        "threshold",
+        "III.C, IV.A",
         "a value F_alpha(a, n-a) = 12.97 was obtained from an F-distribution table; this value "
         "was obtained for n = L = 15 ... and was multiplied by a gain (1.2) ... the distance "
-        "between the centroid and the origin for the PCA model cd(k)", "detection",
+        "between the centroid and the origin for the PCA model cd(k)",
+        "detection",
         ("paper", "eq. (7) factor x 12.97 x 1.2 = 35.76 on the squared distance"),
         ("paper-F-only", "12.97 x 1.2 = 15.56 (no eq. (7) factor)"),
-        ("eq7", "eq. (7) with scipy's F_0.001(2, 13), x 1.2",
-         "III.C: 'a value F_alpha(a, n-a) = 12.97 was obtained'"),
-        ("paper-unsquared", "35.76 on the unsquared distance, i.e. 35.76^2 on cd",
-         "eq. (7): the ellipse t1^2/lambda1 + t2^2/lambda2 <= T^2_alpha bounds a squared "
-         "distance")),
-    _numbers(_ax("rearm", "II.C", "k_f is updated after fault detection.", "detection",
-        ("1", "a new onset (and k_f) as soon as the centroid re-enters the ellipse and leaves "
-              "it again"),
-        ("15", "re-armed only after L = 15 samples back inside the ellipse"))),
-    _numbers(_ax("release", "II.C",
-        "different values are used to cope with different operating conditions: ... the "
-        "nominal region without faults (tau(k) = tau_n)", "detection",
-        ("none", "after a detection the post-fault law stays for the rest of the run"),
-        ("5", "back to tau_n once the alarm has been off 5 s (L samples): the data did not "
-              "confirm the fault"),
-        ("30", "back to tau_n once the alarm has been off 30 s"))),
-    _numbers(_ax("recover", "II.C",
-        "the faulty situations where an exponential variation is assumed (tau(k) = tau_f eta(k) "
-        "+ tau_s (1 - eta(k)); eta(k) = exp(-(k-k_f)/beta))", "detection",
-        ("none", "the memory tends to tau_s and stays there"),
-        ("60", "back to tau_n 60 s after k_f, whatever the alarm"))),
-    _ax("fault", "III.C, IV.A",
+        (
+            "eq7",
+            "eq. (7) with scipy's F_0.001(2, 13), x 1.2",
+            "III.C: 'a value F_alpha(a, n-a) = 12.97 was obtained'",
+        ),
+        (
+            "paper-unsquared",
+            "35.76 on the unsquared distance, i.e. 35.76^2 on cd",
+            "eq. (7): the ellipse t1^2/lambda1 + t2^2/lambda2 <= T^2_alpha bounds a squared "
+            "distance",
+        ),
+    ),
+    _numbers(
+        _ax(
+            "rearm",
+            "II.C",
+            "k_f is updated after fault detection.",
+            "detection",
+            (
+                "1",
+                "a new onset (and k_f) as soon as the centroid re-enters the ellipse and leaves "
+                "it again",
+            ),
+            ("15", "re-armed only after L = 15 samples back inside the ellipse"),
+        )
+    ),
+    _numbers(
+        _ax(
+            "release",
+            "II.C",
+            "different values are used to cope with different operating conditions: ... the "
+            "nominal region without faults (tau(k) = tau_n)",
+            "detection",
+            ("none", "after a detection the post-fault law stays for the rest of the run"),
+            (
+                "5",
+                "back to tau_n once the alarm has been off 5 s (L samples): the data did not "
+                "confirm the fault",
+            ),
+            ("30", "back to tau_n once the alarm has been off 30 s"),
+        )
+    ),
+    _numbers(
+        _ax(
+            "recover",
+            "II.C",
+            "the faulty situations where an exponential variation is assumed "
+            "(tau(k) = tau_f eta(k) + tau_s (1 - eta(k)); eta(k) = exp(-(k-k_f)/beta))",
+            "detection",
+            ("none", "the memory tends to tau_s and stays there"),
+            ("60", "back to tau_n 60 s after k_f, whatever the alarm"),
+        )
+    ),
+    _ax(
+        "fault",
+        "III.C, IV.A",
         "Fault F1a is an increase (R -> 1.5 R) in the armature resistance ... fault occurs at "
-        "time instant 840 s", "fault",
+        "time instant 840 s",
+        "fault",
         ("abrupt", "R changes at one sample"),
-        ("ramp-30", "R drifts linearly to its final value over 30 s",
-         "IV.A: 'fault occurs at time instant 840 s'"),
-        ("ramp-60", "R drifts linearly to its final value over 60 s",
-         "IV.A: 'fault occurs at time instant 840 s'")),
+        (
+            "ramp-30",
+            "R drifts linearly to its final value over 30 s",
+            "IV.A: 'fault occurs at time instant 840 s'",
+        ),
+        (
+            "ramp-60",
+            "R drifts linearly to its final value over 60 s",
+            "IV.A: 'fault occurs at time instant 840 s'",
+        ),
+    ),
 )
 _ISO_AXES = (
-    _ax("theta_nom", "III.C",
+    _ax(
+        "theta_nom",
+        "III.C",
         "The nominal ARX parameters, theta^nom, have been estimated in the nominal region; "
-        "around 2400 samples have been used.", "isolation",
+        "around 2400 samples have been used.",
+        "isolation",
         ("rls-mean", "the mean of the nominal RLS estimates (the PCA mean)"),
-        ("batch-ls", "the batch least-squares fit of long nominal records")),
-    _ax("influence", "II.E",
+        ("batch-ls", "the batch least-squares fit of long nominal records"),
+    ),
+    _ax(
+        "influence",
+        "II.E",
         "The influence matrix is assumed to have been computed off-line, and stored for later "
         "use in on-line fault diagnosis, [12]. ... Omega_j = d theta / d gamma_j at "
-        "gamma = gamma^nom (9)", "isolation",
+        "gamma = gamma^nom (9)",
+        "isolation",
         ("central", "central differences of simulated batch-LS fits, step 10 %"),
         ("central-0.05", "central differences, step 5 %", "", True),
         ("central-0.25", "central differences, step 25 %", "", True),
@@ -293,25 +436,37 @@ _ISO_AXES = (
         ("secant-fault", "the chord to each experiment's own fault size (oracle)", _EQ9),
         ("rls-steady-1.5", "the chord between the RLS's steady states, x1.5", _EQ9),
         ("rls-steady-0.5", "the chord between the RLS's steady states, x0.5", _EQ9),
-        ("rls-steady-fault", "the RLS chord at each experiment's own fault size (oracle)",
-         _EQ9)),
-    _ax("isolation_space", "II.D, II.E",
+        ("rls-steady-fault", "the RLS chord at each experiment's own fault size (oracle)", _EQ9),
+    ),
+    _ax(
+        "isolation_space",
+        "II.D, II.E",
         "assuming that the influence vectors are well separated in the Euclidean space of "
-        "feature vectors ... First the original data (d_i = x_i) is scaled", "isolation",
+        "feature vectors ... First the original data (d_i = x_i) is scaled",
+        "isolation",
         ("theta", "the raw ARX parameters"),
         ("scaled", "the autoscaled parameters of the PCA model (eq. 4)", _EUCLID),
-        ("scores", "the PCA scores (the retained subspace, eq. 6)", _EUCLID)),
-    _ax("deviation", "II.E",
+        ("scores", "the PCA scores (the retained subspace, eq. 6)", _EUCLID),
+    ),
+    _ax(
+        "deviation",
+        "II.E",
         "Having estimated theta (hence Delta theta), the index of the faulty physical parameter "
-        "... is determined by the minimum angle", "isolation",
+        "... is determined by the minimum angle",
+        "isolation",
         ("sample", "Delta theta = theta(k) - theta^nom"),
         ("window", "the mean of the detector's window of L = 15 estimates"),
-        ("since-onset", "the mean of the estimates since the latest detection onset")),
-    _ax("isolate", "III.C",
+        ("since-onset", "the mean of the estimates since the latest detection onset"),
+    ),
+    _ax(
+        "isolate",
+        "III.C",
         "The fault isolation task only performs after a fault is detected. Fault isolation "
-        "signal becomes j when fault j is isolated", "isolation",
+        "signal becomes j when fault j is isolated",
+        "isolation",
         ("latched", "isolate from the first detection onset on"),
-        ("alarm", "isolate while the alarm is on")),
+        ("alarm", "isolate while the alarm is on"),
+    ),
 )
 
 #: Every axis, by name, in the order of the data flow (loop, off-line, detection, fault model,
@@ -368,7 +523,7 @@ class Reading:
     values: tuple
 
     @classmethod
-    def of(cls, values: Mapping[str, str] | None = None, **kw: str) -> "Reading":
+    def of(cls, values: Mapping[str, str] | None = None, **kw: str) -> Reading:
         """A reading from ``{axis: value}`` (and/or keywords); unnamed axes at their default."""
         given = dict(values or {}) | kw
         for name, key in given.items():
@@ -383,7 +538,7 @@ class Reading:
     def as_dict(self) -> dict[str, str]:
         return dict(self.values)
 
-    def replace(self, **kw: str) -> "Reading":
+    def replace(self, **kw: str) -> Reading:
         return Reading.of(self.as_dict() | kw)
 
     @property
@@ -417,38 +572,53 @@ class Reading:
     def tuned(self) -> tuple[str, ...]:
         """Axes on which this reading sets a number the paper never gives to a value other
         than the default's (:attr:`AxisValue.number`)."""
-        return tuple(n for n, v in self.values
-                     if v != AXES[n].default and AXES[n].value(v).number)
+        return tuple(n for n, v in self.values if v != AXES[n].default and AXES[n].value(v).number)
 
     @property
     def departures(self) -> dict[str, str]:
         """Axis -> the explicit statement its value departs from."""
-        return {n: AXES[n].value(v).contradicts for n, v in self.values
-                if AXES[n].value(v).contradicts}
+        return {
+            n: AXES[n].value(v).contradicts for n, v in self.values if AXES[n].value(v).contradicts
+        }
 
     def parts(self) -> ReadingParts:
         """The configuration objects of this reading."""
-        v: dict[str, Any] = self.as_dict()       # values checked against AXES on construction
-        loop = LoopConfig(delay=int(v["delay"]), reference=float(v["reference"]),
-                          noise_var=1e-7 * (16.0 if v["sensor_noise"] == "input" else 1.0),
-                          controller=PIController(antiwindup=v["antiwindup"]),
-                          initial=v["initial"])
+        v: dict[str, Any] = self.as_dict()  # values checked against AXES on construction
+        loop = LoopConfig(
+            delay=int(v["delay"]),
+            reference=float(v["reference"]),
+            noise_var=1e-7 * (16.0 if v["sensor_noise"] == "input" else 1.0),
+            controller=PIController(antiwindup=v["antiwindup"]),
+            initial=v["initial"],
+        )
         startup = float(v["startup"])
-        forgetting = ForgettingSchedule(startup=startup,
-                                        recover=None if v["recover"] == "none" else float(v["recover"]))
+        forgetting = ForgettingSchedule(
+            startup=startup, recover=None if v["recover"] == "none" else float(v["recover"])
+        )
         thr: Any = v["threshold"]
         if thr == "paper-unsquared":
             thr = t2_limit_paper() ** 2
         diagnosis = DiagnosisConfig(
-            forgetting=forgetting, p0=float(v["p0"]), training=v["training"],
-            training_window=(startup, FAULT_TIME), threshold=thr, rearm=int(v["rearm"]),
+            forgetting=forgetting,
+            p0=float(v["p0"]),
+            training=v["training"],
+            training_window=(startup, FAULT_TIME),
+            threshold=thr,
+            rearm=int(v["rearm"]),
             release=None if v["release"] == "none" else float(v["release"]),
             n_components=None if v["n_components"] == "variance-test" else int(v["n_components"]),
-            isolation_space=v["isolation_space"], deviation=v["deviation"], isolate=v["isolate"])
+            isolation_space=v["isolation_space"],
+            deviation=v["deviation"],
+            isolate=v["isolate"],
+        )
         ramp = 0.0 if v["fault"] == "abrupt" else float(v["fault"].split("-")[1])
-        return ReadingParts(loop=loop, diagnosis=diagnosis,
-                            influence=INFLUENCE_READINGS[v["influence"]],
-                            theta_nom=v["theta_nom"], ramp=ramp)
+        return ReadingParts(
+            loop=loop,
+            diagnosis=diagnosis,
+            influence=INFLUENCE_READINGS[v["influence"]],
+            theta_nom=v["theta_nom"],
+            ramp=ramp,
+        )
 
     def reproduce(self, seed: int, fault: str):
         """This reading's F1a and F1b with ``seed`` run by hand through
@@ -458,8 +628,9 @@ class Reading:
 
         p = self.parts()
         spec = p.influence.for_fault(EXPERIMENT_FACTORS[fault])
-        return reproduce(seed, p.loop, p.diagnosis, spec, theta_nom=p.theta_nom, ramp=p.ramp,
-                         seeds=())
+        return reproduce(
+            seed, p.loop, p.diagnosis, spec, theta_nom=p.theta_nom, ramp=p.ramp, seeds=()
+        )
 
 
 #: Fault factors of the paper's two experiments.
@@ -498,61 +669,150 @@ class Claim:
 
 _ROW = "the comparison row's rule gives 'reproduced' ({})"
 CLAIMS = (
-    Claim("eigenvalues", "III.C", "For the nominal region, the eigenvalues obtained are "
-          "lambda = [3.36 1.07 4.3e-1 1.39e-1 4.06e-9].",
-          _ROW.format("first three within 25 %, fourth within 50 %; per training run")),
-    Claim("variance_2pc", "III.C", "The first two principal components (a = 2) justify around "
-          "89% of the total unitary variance", _ROW.format("within 3 points; per training run")),
-    Claim("two_components", "III.C", "The first two principal components (a = 2) justify around "
-          "89% of the total unitary variance; this value justify why only two principal "
-          "components were retained in the PCA model.",
-          "the percent-variance test (80 %) keeps a = 2 on the training run"),
-    Claim("f_table", "III.C", "a value F_alpha(a, n-a) = 12.97 was obtained from an "
-          "F-distribution table; this value was obtained for n = L = 15 ... and a = 2",
-          _ROW.format("12.97 is F(a, n - a) of some table level")),
-    Claim("nominal_samples", "III.C", "around 2400 samples have been used",
-          _ROW.format("within 5 %")),
-    Claim("relay_pi", "III.B", "tuned based on the relay method, [1]; the controller parameters "
-          "are Kp = 1.69, Ti = 6.42 [s]", _ROW.format("Kp and Ti within 10 % by a rule")),
-    Claim("f1b_unstable", "IV.A", "The PI controller cannot stabilize the system.",
-          _ROW.format("spectral radius of the linear loop with 0.5 R above 1")),
-    Claim("no_false_alarm", "III.C", "was multiplied by a gain (1.2), in order to reduce the "
-          "false alarm rate",
-          "no detection onset between the end of start-up and the fault (Figs. 2-3 show fd "
-          "only after the fault; F1a and F1b share the fault-free stretch of a seed)"),
-    Claim("F1a.detection_delay", "IV.A", "the detection time delay is 30 s",
-          _ROW.format("within max(2 s, 30 %)")),
-    Claim("F1a.isolation", "IV.A", "After the fault is detected, less than 1 s is sufficient to "
-          "be well isolated", _ROW.format("R+ first <= 1 s after the detection and on most "
-                                         "detected samples")),
-    Claim("F1a.isolated_1s", "IV.A", "less than 1 s is sufficient to be well isolated",
-          "the first R+ decision comes <= 1 s after the detection"),
-    Claim("F1a.sign", "IV.A", "the minimum angle tends to zero, and that indicates an increase "
-          "in the physical parameter, R", "R+ is the most frequent isolation decision after the "
-          "detection"),
-    Claim("F1a.angle", "IV.A", "the minimum angle tends to zero",
-          _ROW.format("angle to Omega_R within 15 deg of 0 over the last 30 s")),
-    Claim("F1a.magnitude", "IV.A", "the estimated fault magnitude is about 0.6, a value near the "
-          "real value (0.5)", _ROW.format("within 0.15 of 0.6 over the last 30 s")),
-    Claim("F1b.detection_delay", "IV.A", "The detection delay is 2 s",
-          _ROW.format("within max(2 s, 30 %)")),
-    Claim("F1b.isolation", "IV.A", "1 s is sufficient to isolate the fault",
-          _ROW.format("R- first <= 1 s after the detection and on most detected samples")),
-    Claim("F1b.isolated_1s", "IV.A", "1 s is sufficient to isolate the fault",
-          "the first R- decision comes <= 1 s after the detection"),
-    Claim("F1b.sign", "IV.A", "meaning a decrease in R, as shown by the negative (dotted) signal "
-          "in fi(k) graphic", "R- is the most frequent isolation decision after the detection"),
-    Claim("F1b.angle", "IV.A", "The angle tends to 180 degree",
-          _ROW.format("angle to Omega_R within 15 deg of 180 over the last 30 s")),
-    Claim("F1b.faster", "IV.A", "the diagnosis performance is better than the F1 case. The "
-          "detection delay is 2 s", "F1b is detected sooner than F1a on the same seed"),
-    Claim("F1b.magnitude", "IV.A", "(not reported for F1b)",
-          "eq. (12) magnitude within 0.15 of the true -0.5 over the last 30 s", paper=False),
+    Claim(
+        "eigenvalues",
+        "III.C",
+        "For the nominal region, the eigenvalues obtained are "
+        "lambda = [3.36 1.07 4.3e-1 1.39e-1 4.06e-9].",
+        _ROW.format("first three within 25 %, fourth within 50 %; per training run"),
+    ),
+    Claim(
+        "variance_2pc",
+        "III.C",
+        "The first two principal components (a = 2) justify around "
+        "89% of the total unitary variance",
+        _ROW.format("within 3 points; per training run"),
+    ),
+    Claim(
+        "two_components",
+        "III.C",
+        "The first two principal components (a = 2) justify around "
+        "89% of the total unitary variance; this value justify why only two principal "
+        "components were retained in the PCA model.",
+        "the percent-variance test (80 %) keeps a = 2 on the training run",
+    ),
+    Claim(
+        "f_table",
+        "III.C",
+        "a value F_alpha(a, n-a) = 12.97 was obtained from an "
+        "F-distribution table; this value was obtained for n = L = 15 ... and a = 2",
+        _ROW.format("12.97 is F(a, n - a) of some table level"),
+    ),
+    Claim(
+        "nominal_samples", "III.C", "around 2400 samples have been used", _ROW.format("within 5 %")
+    ),
+    Claim(
+        "relay_pi",
+        "III.B",
+        "tuned based on the relay method, [1]; the controller parameters "
+        "are Kp = 1.69, Ti = 6.42 [s]",
+        _ROW.format("Kp and Ti within 10 % by a rule"),
+    ),
+    Claim(
+        "f1b_unstable",
+        "IV.A",
+        "The PI controller cannot stabilize the system.",
+        _ROW.format("spectral radius of the linear loop with 0.5 R above 1"),
+    ),
+    Claim(
+        "no_false_alarm",
+        "III.C",
+        "was multiplied by a gain (1.2), in order to reduce the false alarm rate",
+        "no detection onset between the end of start-up and the fault (Figs. 2-3 show fd "
+        "only after the fault; F1a and F1b share the fault-free stretch of a seed)",
+    ),
+    Claim(
+        "F1a.detection_delay",
+        "IV.A",
+        "the detection time delay is 30 s",
+        _ROW.format("within max(2 s, 30 %)"),
+    ),
+    Claim(
+        "F1a.isolation",
+        "IV.A",
+        "After the fault is detected, less than 1 s is sufficient to be well isolated",
+        _ROW.format("R+ first <= 1 s after the detection and on most detected samples"),
+    ),
+    Claim(
+        "F1a.isolated_1s",
+        "IV.A",
+        "less than 1 s is sufficient to be well isolated",
+        "the first R+ decision comes <= 1 s after the detection",
+    ),
+    Claim(
+        "F1a.sign",
+        "IV.A",
+        "the minimum angle tends to zero, and that indicates an increase "
+        "in the physical parameter, R",
+        "R+ is the most frequent isolation decision after the detection",
+    ),
+    Claim(
+        "F1a.angle",
+        "IV.A",
+        "the minimum angle tends to zero",
+        _ROW.format("angle to Omega_R within 15 deg of 0 over the last 30 s"),
+    ),
+    Claim(
+        "F1a.magnitude",
+        "IV.A",
+        "the estimated fault magnitude is about 0.6, a value near the real value (0.5)",
+        _ROW.format("within 0.15 of 0.6 over the last 30 s"),
+    ),
+    Claim(
+        "F1b.detection_delay",
+        "IV.A",
+        "The detection delay is 2 s",
+        _ROW.format("within max(2 s, 30 %)"),
+    ),
+    Claim(
+        "F1b.isolation",
+        "IV.A",
+        "1 s is sufficient to isolate the fault",
+        _ROW.format("R- first <= 1 s after the detection and on most detected samples"),
+    ),
+    Claim(
+        "F1b.isolated_1s",
+        "IV.A",
+        "1 s is sufficient to isolate the fault",
+        "the first R- decision comes <= 1 s after the detection",
+    ),
+    Claim(
+        "F1b.sign",
+        "IV.A",
+        "meaning a decrease in R, as shown by the negative (dotted) signal in fi(k) graphic",
+        "R- is the most frequent isolation decision after the detection",
+    ),
+    Claim(
+        "F1b.angle",
+        "IV.A",
+        "The angle tends to 180 degree",
+        _ROW.format("angle to Omega_R within 15 deg of 180 over the last 30 s"),
+    ),
+    Claim(
+        "F1b.faster",
+        "IV.A",
+        "the diagnosis performance is better than the F1 case. The detection delay is 2 s",
+        "F1b is detected sooner than F1a on the same seed",
+    ),
+    Claim(
+        "F1b.magnitude",
+        "IV.A",
+        "(not reported for F1b)",
+        "eq. (12) magnitude within 0.15 of the true -0.5 over the last 30 s",
+        paper=False,
+    ),
 )
 CLAIM_IDS = tuple(c.id for c in CLAIMS)
 PAPER_CLAIMS = tuple(c.id for c in CLAIMS if c.paper)
-_ONLINE_ROWS = ("F1a.detection_delay", "F1a.isolation", "F1a.angle", "F1a.magnitude",
-                "F1b.detection_delay", "F1b.isolation", "F1b.angle")
+_ONLINE_ROWS = (
+    "F1a.detection_delay",
+    "F1a.isolation",
+    "F1a.angle",
+    "F1a.magnitude",
+    "F1b.detection_delay",
+    "F1b.isolation",
+    "F1b.angle",
+)
 
 
 def run_claims(f1a: RunSummary, f1b: RunSummary, majority: tuple[str, str]) -> dict[str, bool]:
@@ -611,29 +871,36 @@ class ReadingResult:
         return sum(self.claims[c].holds for c in PAPER_CLAIMS)
 
     def to_json(self) -> dict:
-        return {"axes": self.reading.as_dict(), "label": self.reading.label,
-                "oracle": self.reading.oracle, "stage": self.stage,
-                "n_holding": self.n_holding,
-                "claims": {c: self.claims[c].fraction for c in CLAIM_IDS},
-                "counts": {c: [self.claims[c].k, self.claims[c].n] for c in CLAIM_IDS}}
+        return {
+            "axes": self.reading.as_dict(),
+            "label": self.reading.label,
+            "oracle": self.reading.oracle,
+            "stage": self.stage,
+            "n_holding": self.n_holding,
+            "claims": {c: self.claims[c].fraction for c in CLAIM_IDS},
+            "counts": {c: [self.claims[c].k, self.claims[c].n] for c in CLAIM_IDS},
+        }
 
     @classmethod
-    def from_json(cls, d: Mapping, base: Mapping[str, str] | None = None) -> "ReadingResult":
+    def from_json(cls, d: Mapping, base: Mapping[str, str] | None = None) -> ReadingResult:
         """From :meth:`to_json`, or from :meth:`to_compact` with the ``base`` it was written
         against."""
         counts = d["counts"]
         if not isinstance(counts, Mapping):
             counts = dict(zip(CLAIM_IDS, counts))
         axes = dict(base or {}) | dict(d["axes"])
-        return cls(Reading.of(axes), {c: ClaimScore(*counts[c]) for c in CLAIM_IDS},
-                   d.get("stage", ""))
+        return cls(
+            Reading.of(axes), {c: ClaimScore(*counts[c]) for c in CLAIM_IDS}, d.get("stage", "")
+        )
 
     def to_compact(self, base: Reading) -> dict:
         """The axes that differ from ``base``, the stage and the ``[k, n]`` of each claim in
         :data:`CLAIM_IDS` order (checkpoints)."""
-        return {"axes": {n: v for n, v in self.reading.values if v != base[n]},
-                "stage": self.stage,
-                "counts": [[self.claims[c].k, self.claims[c].n] for c in CLAIM_IDS]}
+        return {
+            "axes": {n: v for n, v in self.reading.values if v != base[n]},
+            "stage": self.stage,
+            "counts": [[self.claims[c].k, self.claims[c].n] for c in CLAIM_IDS],
+        }
 
 
 def score(result: ReadingResult) -> tuple[int, float]:
@@ -646,10 +913,14 @@ def score(result: ReadingResult) -> tuple[int, float]:
 def _offline_cfg(d: DiagnosisConfig) -> DiagnosisConfig:
     """The fields that shape the off-line model (detection/isolation ones at their defaults)."""
     f = d.forgetting
-    return DiagnosisConfig(forgetting=replace(f, recover=None) if isinstance(f, ForgettingSchedule)
-                           else f, p0=d.p0,
-                           training=d.training, training_window=d.training_window,
-                           threshold=d.threshold, n_components=d.n_components)
+    return DiagnosisConfig(
+        forgetting=replace(f, recover=None) if isinstance(f, ForgettingSchedule) else f,
+        p0=d.p0,
+        training=d.training,
+        training_window=d.training_window,
+        threshold=d.threshold,
+        n_components=d.n_components,
+    )
 
 
 def _detection_cfg(d: DiagnosisConfig) -> DiagnosisConfig:
@@ -692,18 +963,25 @@ class Runner:
     def _influence(self, p: ReadingParts, fault: str) -> InfluenceMatrix:
         spec = p.influence.for_fault(EXPERIMENT_FACTORS[fault])
         d = p.diagnosis
-        key = (p.loop, d.order, spec, d.forgetting if spec.method == "rls-steady" else None,
-               d.p0 if spec.method == "rls-steady" else None)
+        key = (
+            p.loop,
+            d.order,
+            spec,
+            d.forgetting if spec.method == "rls-steady" else None,
+            d.p0 if spec.method == "rls-steady" else None,
+        )
         if key not in self._imx:
-            self._imx[key] = influence_for(spec, p.loop, self.parameters, d.order,
-                                           self._study(p.loop, d), d.forgetting, d.p0)
+            self._imx[key] = influence_for(
+                spec, p.loop, self.parameters, d.order, self._study(p.loop, d), d.forgetting, d.p0
+            )
         return self._imx[key]
 
     def _nominal_model(self, p: ReadingParts) -> NominalModel:
         key = (p.loop, _offline_cfg(p.diagnosis), p.theta_nom)
         if key not in self._nominal:
-            self._nominal[key] = nominal_model(p.loop, p.diagnosis, None, p.theta_nom,
-                                               self._study(p.loop, p.diagnosis))
+            self._nominal[key] = nominal_model(
+                p.loop, p.diagnosis, None, p.theta_nom, self._study(p.loop, p.diagnosis)
+            )
         return self._nominal[key]
 
     def _loop_facts(self, loop: LoopConfig) -> tuple[dict, float]:
@@ -721,8 +999,9 @@ class Runner:
             return self._offline_claims[key]
         n = min(len(self.seeds), MAX_TRAINING_RUNS)
         relay, rho = self._loop_facts(p.loop)
-        tseeds = (self.seeds[:n] if d.training == "same-run"
-                  else [d.training_seed + i for i in range(n)])
+        tseeds = (
+            self.seeds[:n] if d.training == "same-run" else [d.training_seed + i for i in range(n)]
+        )
         rec = simulate(p.loop.nominal(), list(tseeds))
         ok = {"eigenvalues": 0, "variance_2pc": 0, "two_components": 0}
         for i in range(rec.n_runs):
@@ -734,8 +1013,11 @@ class Runner:
                 ok[c] += st[c] == STATUSES[0]
             ok["two_components"] += int(np.argmax(cum >= d.variance)) + 1 == 2
         nom = self._nominal_model(p) if d.training == "separate" else None
-        samples = (nom.samples.shape[0] if nom is not None
-                   else train_nominal(rec.run(0), d).samples.shape[0])
+        samples = (
+            nom.samples.shape[0]
+            if nom is not None
+            else train_nominal(rec.run(0), d).samples.shape[0]
+        )
         fixed = offline_statuses(np.ones(5), 0.0, samples, relay, rho)
         out = {c: ClaimScore(ok[c], n) for c in ok}
         for c in ("f_table", "nominal_samples", "relay_pi", "f1b_unstable"):
@@ -747,10 +1029,11 @@ class Runner:
     def _record(self, p: ReadingParts):
         key = (p.loop, p.ramp)
         if key not in self._records:
-            self._records.clear()           # readings come sorted: one record set at a time
+            self._records.clear()  # readings come sorted: one record set at a time
             n = len(self.seeds)
-            cfgs = ([experiment_config("F1a", p.loop, ramp=p.ramp)] * n
-                    + [experiment_config("F1b", p.loop, ramp=p.ramp)] * n)
+            cfgs = [experiment_config("F1a", p.loop, ramp=p.ramp)] * n + [
+                experiment_config("F1b", p.loop, ramp=p.ramp)
+            ] * n
             self._records[key] = simulate(cfgs, list(self.seeds) * 2)
         return self._records[key]
 
@@ -772,8 +1055,15 @@ class Runner:
         if p.diagnosis.training == "same-run":
             return self._same_run(p)
         rec, loop = self._online_separate(p)
-        return self._isolate(p, rec, self._nominal_model(p), loop.theta, loop.fd, loop.onset,
-                             np.arange(2 * len(self.seeds)))
+        return self._isolate(
+            p,
+            rec,
+            self._nominal_model(p),
+            loop.theta,
+            loop.fd,
+            loop.onset,
+            np.arange(2 * len(self.seeds)),
+        )
 
     def evaluate(self, reading: Reading, stage: str = "") -> ReadingResult:
         """Run one reading on every seed and score every claim."""
@@ -798,10 +1088,16 @@ class Runner:
         maj: list = [None] * (2 * n)
         for i in range(n):
             idx = np.array([i, n + i])
-            pair = replace(rec_all, r=rec_all.r[idx], y=rec_all.y[idx], u=rec_all.u[idx],
-                           x=rec_all.x[idx], fault=rec_all.fault[idx],
-                           configs=tuple(rec_all.configs[j] for j in idx),
-                           seeds=tuple(rec_all.seeds[j] for j in idx))
+            pair = replace(
+                rec_all,
+                r=rec_all.r[idx],
+                y=rec_all.y[idx],
+                u=rec_all.u[idx],
+                x=rec_all.x[idx],
+                fault=rec_all.fault[idx],
+                configs=tuple(rec_all.configs[j] for j in idx),
+                seeds=tuple(rec_all.seeds[j] for j in idx),
+            )
             nom = nominal_model(p.loop, p.diagnosis, pair, p.theta_nom, study)
             loop = online_arx(pair, nom.pca, d, [nom.limit])
             s_i, m_i = self._isolate(p, pair, nom, loop.theta, loop.fd, loop.onset, idx)
@@ -835,17 +1131,35 @@ class Runner:
             for sel, start in ((mask & ~whole, k0), (whole, 0)):
                 if not sel.any():
                     continue
-                a, f, c = isolation_signals(theta[sel, start:], fd[sel, start:],
-                                            onset[sel, start:], imx, nom.pca, cfg,
-                                            record_from=K - ntail - start,
-                                            prior_onset=onset[sel, :start].any(axis=1))
-                fi[sel] = c[:, k0 - start:]
+                a, f, c = isolation_signals(
+                    theta[sel, start:],
+                    fd[sel, start:],
+                    onset[sel, start:],
+                    imx,
+                    nom.pca,
+                    cfg,
+                    record_from=K - ntail - start,
+                    prior_onset=onset[sel, :start].any(axis=1),
+                )
+                fi[sel] = c[:, k0 - start :]
                 an[sel] = a
                 fm[sel] = f
         codes = np.where(is_f1a, 1, -1) * (names.index("R") + 1)
         delta = np.where(is_f1a, 0.5, -0.5)
-        m = run_metrics(onset, fd, kf, cfg.arm_step(Ts), Ts, names, codes, delta, fi=fi,
-                        fi_from=k0, fm_tail=fm, an_tail=an)
+        m = run_metrics(
+            onset,
+            fd,
+            kf,
+            cfg.arm_step(Ts),
+            Ts,
+            names,
+            codes,
+            delta,
+            fi=fi,
+            fi_from=k0,
+            fm_tail=fm,
+            an_tail=an,
+        )
         return summaries_from_metrics(m, names), list(m["label_majority"])
 
 
@@ -871,13 +1185,18 @@ def one_axis_changes(base: Reading, axes: Mapping[str, Sequence[str]]) -> list[R
 def _order(readings: Iterable[Reading]) -> list[Reading]:
     """Sort so that readings sharing simulations and on-line loops come together."""
     rank = {n: i for i, n in enumerate(AXIS_NAMES)}
-    keyfn = lambda r: tuple(AXES[n].keys.index(v) for n, v in sorted(r.values,
-                                                                      key=lambda t: rank[t[0]]))
+
+    def keyfn(r):
+        return tuple(AXES[n].keys.index(v) for n, v in sorted(r.values, key=lambda t: rank[t[0]]))
+
     return sorted(dict.fromkeys(readings), key=keyfn)
 
 
-def marginal_effects(results: Sequence[ReadingResult], axes: Mapping[str, Sequence[str]],
-                     reference: ReadingResult | None = None) -> dict:
+def marginal_effects(
+    results: Sequence[ReadingResult],
+    axes: Mapping[str, Sequence[str]],
+    reference: ReadingResult | None = None,
+) -> dict:
     """Mean fraction of each claim over the readings with each axis value, minus the
     ``reference`` reading's fraction (default: minus the mean over all ``results``):
     ``{axis: {value: {claim: effect}}}``.
@@ -896,8 +1215,9 @@ def marginal_effects(results: Sequence[ReadingResult], axes: Mapping[str, Sequen
             sel = [r for r in results if r.reading[n] == v]
             if not sel:
                 continue
-            out[n][v] = {c: float(np.mean([r.claims[c].fraction for r in sel]) - base[c])
-                         for c in CLAIM_IDS}
+            out[n][v] = {
+                c: float(np.mean([r.claims[c].fraction for r in sel]) - base[c]) for c in CLAIM_IDS
+            }
     return out
 
 
@@ -917,8 +1237,9 @@ def dominates(result: ReadingResult, reference: ReadingResult) -> bool:
     (:data:`WORSE`)."""
     if result.n_holding <= reference.n_holding:
         return False
-    return all(result.claims[c].fraction >= reference.claims[c].fraction - WORSE
-               for c in PAPER_CLAIMS)
+    return all(
+        result.claims[c].fraction >= reference.claims[c].fraction - WORSE for c in PAPER_CLAIMS
+    )
 
 
 #: Classes of readings: name -> (predicate on the reading, predicate on its result given the
@@ -926,12 +1247,14 @@ def dominates(result: ReadingResult, reference: ReadingResult) -> bool:
 #: fault's size); the literal ones (no value departs from an explicit statement of the paper);
 #: the candidates for the default: literal readings that tune no number the paper does not give
 #: (:attr:`Reading.tuned`) and dominate the default (:func:`dominates`).
-CLASSES: Mapping[str, tuple] = MappingProxyType({
-    "any": (lambda r: True, lambda res, ref: True),
-    "implementable": (lambda r: not r.oracle, lambda res, ref: True),
-    "literal": (lambda r: r.literal, lambda res, ref: True),
-    "candidate": (lambda r: r.literal and not r.tuned, dominates),
-})
+CLASSES: Mapping[str, tuple] = MappingProxyType(
+    {
+        "any": (lambda r: True, lambda res, ref: True),
+        "implementable": (lambda r: not r.oracle, lambda res, ref: True),
+        "literal": (lambda r: r.literal, lambda res, ref: True),
+        "candidate": (lambda r: r.literal and not r.tuned, dominates),
+    }
+)
 
 
 def _in_class(cls: str, res: ReadingResult, ref: ReadingResult) -> bool:
@@ -997,8 +1320,9 @@ class SearchResult:
         ref = self.validation.get(default_reading().key)
         if ref is None:
             return []
-        return sorted((r for r in self.validation.values() if _in_class(cls, r, ref)),
-                      key=score, reverse=True)
+        return sorted(
+            (r for r in self.validation.values() if _in_class(cls, r, ref)), key=score, reverse=True
+        )
 
     def best(self, cls: str = "any") -> ReadingResult | None:
         """The best reading of class ``cls``: on the validation seeds when finalists were
@@ -1011,8 +1335,7 @@ class SearchResult:
         that is best by :func:`default_key`, or the default itself when there is none."""
         pool = self.validated("candidate") if self.validation else self.ranked("candidate")
         if not pool:
-            return (self.validation[default_reading().key] if self.validation
-                    else self.reference)
+            return self.validation[default_reading().key] if self.validation else self.reference
         return max(pool, key=default_key)
 
     def best_per_claim(self, claim: str) -> list[ReadingResult]:
@@ -1034,8 +1357,7 @@ def _finalists(results: Sequence[ReadingResult], per_class: int) -> list[Reading
     uniq = {r.reading.key: r for r in results}
     ref = uniq[default_reading().key]
     for cls in CLASSES:
-        pool = sorted((r for r in uniq.values() if _in_class(cls, r, ref)), key=score,
-                      reverse=True)
+        pool = sorted((r for r in uniq.values() if _in_class(cls, r, ref)), key=score, reverse=True)
         if not pool:
             continue
         out += [r.reading for r in pool[:per_class]]
@@ -1043,20 +1365,27 @@ def _finalists(results: Sequence[ReadingResult], per_class: int) -> list[Reading
             top = [r for r in pool if r.n_holding == level]
             top.sort(key=lambda r: (len(r.reading.changes), -score(r)[1]))
             out += [r.reading for r in top[:per_class]]
-        if cls in CLAIM_CLASSES:     # and the best reading for each claim
-            out += [max(pool, key=lambda r: (r.claims[c].fraction, score(r))).reading
-                    for c in PAPER_CLAIMS]
+        if cls in CLAIM_CLASSES:  # and the best reading for each claim
+            out += [
+                max(pool, key=lambda r: (r.claims[c].fraction, score(r))).reading
+                for c in PAPER_CLAIMS
+            ]
     return list(dict.fromkeys(out))
 
 
 def _state(results, validation, stages, seeds, vseeds, axes) -> dict:
     """A JSON-ready checkpoint of a search (see :func:`load_state`)."""
     base = default_reading()
-    return {"claim_ids": list(CLAIM_IDS), "base": base.as_dict(),
-            "axes": {n: list(v) for n, v in axes.items()}, "seeds": list(seeds),
-            "validation_seeds": list(vseeds), "design": stages,
-            "results": [r.to_compact(base) for r in results],
-            "validation": [r.to_compact(base) for r in validation.values()]}
+    return {
+        "claim_ids": list(CLAIM_IDS),
+        "base": base.as_dict(),
+        "axes": {n: list(v) for n, v in axes.items()},
+        "seeds": list(seeds),
+        "validation_seeds": list(vseeds),
+        "design": stages,
+        "results": [r.to_compact(base) for r in results],
+        "validation": [r.to_compact(base) for r in validation.values()],
+    }
 
 
 def _known(state: Mapping) -> tuple[dict, dict]:
@@ -1072,8 +1401,9 @@ def _known(state: Mapping) -> tuple[dict, dict]:
     return out[0], out[1]
 
 
-def load_state(state: Mapping, axes: Mapping[str, Sequence[str]] | None = None,
-               runtime_s: float = float("nan")) -> SearchResult:
+def load_state(
+    state: Mapping, axes: Mapping[str, Sequence[str]] | None = None, runtime_s: float = float("nan")
+) -> SearchResult:
     """The :class:`SearchResult` of a search's final checkpoint (as written by the command's
     ``readings-checkpoint.json``); ``axes`` default to every value met in it."""
     known, vknown = _known(state)
@@ -1082,20 +1412,31 @@ def load_state(state: Mapping, axes: Mapping[str, Sequence[str]] | None = None,
         axes = {n: tuple(v) for n, v in state["axes"].items()}
     if axes is None:
         met = {n: {r.reading[n] for r in results} for n in AXIS_NAMES}
-        axes = {n: tuple(k for k in AXES[n].keys if k in met[n]) for n in AXIS_NAMES
-                if len(met[n]) > 1}
-    return SearchResult(results=results, validation=vknown, axes=dict(axes),
-                        seeds=tuple(state["seeds"]),
-                        validation_seeds=tuple(state.get("validation_seeds", ())),
-                        stages=dict(state.get("design", {})),
-                        runtime_s=state.get("design", {}).get("total_s", runtime_s))
+        axes = {
+            n: tuple(k for k in AXES[n].keys if k in met[n]) for n in AXIS_NAMES if len(met[n]) > 1
+        }
+    return SearchResult(
+        results=results,
+        validation=vknown,
+        axes=dict(axes),
+        seeds=tuple(state["seeds"]),
+        validation_seeds=tuple(state.get("validation_seeds", ())),
+        stages=dict(state.get("design", {})),
+        runtime_s=state.get("design", {}).get("total_s", runtime_s),
+    )
 
 
-def search(seeds: Sequence[int], axes: Mapping[str, Sequence[str]] | Iterable[str] | None = None,
-           max_factorial: int = 8000, validation_seeds: Sequence[int] | None = None,
-           finalists: int = 10, done: Mapping | None = None, progress: bool = True,
-           checkpoint: Callable[[dict], None] | None = None,
-           checkpoint_every: float = 20.0) -> SearchResult:
+def search(
+    seeds: Sequence[int],
+    axes: Mapping[str, Sequence[str]] | Iterable[str] | None = None,
+    max_factorial: int = 8000,
+    validation_seeds: Sequence[int] | None = None,
+    finalists: int = 10,
+    done: Mapping | None = None,
+    progress: bool = True,
+    checkpoint: Callable[[dict], None] | None = None,
+    checkpoint_every: float = 20.0,
+) -> SearchResult:
     """The staged search of the module notes over ``axes`` (default: all).
 
     Parameters
@@ -1131,8 +1472,11 @@ def search(seeds: Sequence[int], axes: Mapping[str, Sequence[str]] | Iterable[st
     axes = check_axes(axes)
     max_factorial = check_int(max_factorial, "max_factorial", minimum=1)
     runner = Runner(seeds)
-    vseeds = (tuple(10_000 + i for i in range(max(200, len(runner.seeds))))
-              if validation_seeds is None else tuple(validation_seeds))
+    vseeds = (
+        tuple(10_000 + i for i in range(max(200, len(runner.seeds))))
+        if validation_seeds is None
+        else tuple(validation_seeds)
+    )
     if set(vseeds) & set(runner.seeds):
         raise ValueError("validation_seeds must differ from seeds")
     done = done or {}
@@ -1178,11 +1522,16 @@ def search(seeds: Sequence[int], axes: Mapping[str, Sequence[str]] | Iterable[st
         screen = run(one_axis_changes(base, axes), "screening")
         effects = {}
         for n, vals in axes.items():
-            eff = [abs(have[base.replace(**{n: v}).key].claims[c].fraction
-                       - ref.claims[c].fraction) for v in vals for c in PAPER_CLAIMS]
+            eff = [
+                abs(have[base.replace(**{n: v}).key].claims[c].fraction - ref.claims[c].fraction)
+                for v in vals
+                for c in PAPER_CLAIMS
+            ]
             effects[n] = max(eff) if eff else 0.0
-        matter = sorted((n for n in axes if effects[n] >= SCREEN_EFFECT and len(axes[n]) > 1),
-                        key=lambda n: -effects[n])
+        matter = sorted(
+            (n for n in axes if effects[n] >= SCREEN_EFFECT and len(axes[n]) > 1),
+            key=lambda n: -effects[n],
+        )
         chosen, left, prod = [], [], 1
         for n in matter:
             if prod * len(axes[n]) <= max_factorial:
@@ -1190,8 +1539,12 @@ def search(seeds: Sequence[int], axes: Mapping[str, Sequence[str]] | Iterable[st
                 prod *= len(axes[n])
             else:
                 left.append(n)
-        stages["screening"] = {"readings": len(screen), "effects": effects,
-                               "threshold": SCREEN_EFFECT, "matter": matter}
+        stages["screening"] = {
+            "readings": len(screen),
+            "effects": effects,
+            "threshold": SCREEN_EFFECT,
+            "matter": matter,
+        }
         save(force=True)
         # 2. full factorial over the axes that matter (and fit)
         run(factorial({n: axes[n] for n in chosen}, base), "factorial")
@@ -1213,21 +1566,26 @@ def search(seeds: Sequence[int], axes: Mapping[str, Sequence[str]] | Iterable[st
                     break
                 cur = best
                 trail.append(cur.reading.label)
-            searches.append({"class": cls, "from": trail[0], "to": cur.reading.label,
-                             "path": trail})
+            searches.append(
+                {"class": cls, "from": trail[0], "to": cur.reading.label, "path": trail}
+            )
         stages["coordinate"] = {"searches": searches}
         save(force=True)
         # 4. per claim: a claim that holds under no reading of a class gets a coordinate
         # search of its own, maximising its fraction
         claim_searches = []
-        varying = [c for c in PAPER_CLAIMS
-                   if len({r.claims[c].k for r in results}) > 1]     # F table, relay: fixed
+        varying = [
+            c for c in PAPER_CLAIMS if len({r.claims[c].k for r in results}) > 1
+        ]  # F table, relay: fixed
         for cls in CLAIM_CLASSES:
             for c in varying:
                 pool = [r for r in results if _in_class(cls, r, ref)]
                 if not pool or any(r.claims[c].holds for r in pool):
                     continue
-                key = lambda r: (r.claims[c].fraction, score(r))
+
+                def key(r, c=c):
+                    return (r.claims[c].fraction, score(r))
+
                 cur = max(pool, key=key)
                 start = cur
                 for _ in range(CLAIM_MOVES):
@@ -1237,9 +1595,15 @@ def search(seeds: Sequence[int], axes: Mapping[str, Sequence[str]] | Iterable[st
                     if key(best) <= key(cur):
                         break
                     cur = best
-                claim_searches.append({"class": cls, "claim": c, "from": start.reading.label,
-                                       "to": cur.reading.label,
-                                       "fraction": cur.claims[c].fraction})
+                claim_searches.append(
+                    {
+                        "class": cls,
+                        "claim": c,
+                        "from": start.reading.label,
+                        "to": cur.reading.label,
+                        "fraction": cur.claims[c].fraction,
+                    }
+                )
         stages["claims"] = {"searches": claim_searches}
         save(force=True)
     # 5. validation of the finalists on fresh seeds
@@ -1248,17 +1612,24 @@ def search(seeds: Sequence[int], axes: Mapping[str, Sequence[str]] | Iterable[st
         vrunner = Runner(vseeds)
         fin = _finalists(results, finalists)
         for r in tqdm(_order(fin), desc="validation", disable=not progress, leave=False):
-            validation[r.key] = (vknown[r.key] if r.key in vknown
-                                 else vrunner.evaluate(r, "validation"))
+            validation[r.key] = (
+                vknown[r.key] if r.key in vknown else vrunner.evaluate(r, "validation")
+            )
             save()
         stages["validation"] = {"readings": len(fin), "seeds": len(vseeds)}
         timing["validation"] = time.perf_counter() - t1
     stages["runtime_s"] = timing
     stages["total_s"] = time.perf_counter() - t0
     save(force=True)
-    return SearchResult(results=results, validation=validation, axes=axes, seeds=runner.seeds,
-                        validation_seeds=vseeds, stages=stages,
-                        runtime_s=time.perf_counter() - t0)
+    return SearchResult(
+        results=results,
+        validation=validation,
+        axes=axes,
+        seeds=runner.seeds,
+        validation_seeds=vseeds,
+        stages=stages,
+        runtime_s=time.perf_counter() - t0,
+    )
 
 
 # =============================================================================== outputs
@@ -1275,15 +1646,17 @@ def search_json(result: SearchResult, top: int = 10) -> dict:
     ran), ``seeds``, ``validation_seeds``, ``runtime_s``.
     """
     readings = [r.to_json() | {"literal": r.reading.literal} for r in result.results]
-    validation = [r.to_json() | {"literal": r.reading.literal}
-                  for r in result.validation.values()]
+    validation = [r.to_json() | {"literal": r.reading.literal} for r in result.validation.values()]
     per_claim = {}
     holding = {}
     for c in CLAIM_IDS:
         best = result.best_per_claim(c)
-        per_claim[c] = {"fraction": best[0].claims[c].fraction, "n_readings": len(best),
-                        "readings": [r.reading.as_dict() for r in best[:top]],
-                        "labels": [r.reading.label for r in best[:top]]}
+        per_claim[c] = {
+            "fraction": best[0].claims[c].fraction,
+            "n_readings": len(best),
+            "readings": [r.reading.as_dict() for r in best[:top]],
+            "labels": [r.reading.label for r in best[:top]],
+        }
         holding[c] = {cls: len(result.holding(c, cls)) for cls in CLASSES}
     overall = {}
     for cls in CLASSES:
@@ -1292,18 +1665,42 @@ def search_json(result: SearchResult, top: int = 10) -> dict:
     cur = result.validation.get(default_reading().key, result.reference)
     return {
         "axes": {n: list(v) for n, v in result.axes.items()},
-        "axis_notes": {n: {"section": AXES[n].section, "quote": AXES[n].quote,
-                           "values": {v.key: {"reading": v.reading, "contradicts": v.contradicts}
-                                      for v in AXES[n].values}} for n in result.axes},
-        "claims": [{"id": c.id, "section": c.section, "statement": c.statement, "rule": c.rule,
-                    "paper": c.paper} for c in CLAIMS],
-        "hold": HOLD, "worse": WORSE,
-        "seeds": list(result.seeds), "validation_seeds": list(result.validation_seeds),
-        "design": result.stages, "runtime_s": result.runtime_s,
-        "readings": readings, "validation": validation,
-        "best": {"per_claim": per_claim, "holding": holding, "overall": overall,
-                 "default": result.default_candidate().to_json(),
-                 "current_default": cur.to_json()},
+        "axis_notes": {
+            n: {
+                "section": AXES[n].section,
+                "quote": AXES[n].quote,
+                "values": {
+                    v.key: {"reading": v.reading, "contradicts": v.contradicts}
+                    for v in AXES[n].values
+                },
+            }
+            for n in result.axes
+        },
+        "claims": [
+            {
+                "id": c.id,
+                "section": c.section,
+                "statement": c.statement,
+                "rule": c.rule,
+                "paper": c.paper,
+            }
+            for c in CLAIMS
+        ],
+        "hold": HOLD,
+        "worse": WORSE,
+        "seeds": list(result.seeds),
+        "validation_seeds": list(result.validation_seeds),
+        "design": result.stages,
+        "runtime_s": result.runtime_s,
+        "readings": readings,
+        "validation": validation,
+        "best": {
+            "per_claim": per_claim,
+            "holding": holding,
+            "overall": overall,
+            "default": result.default_candidate().to_json(),
+            "current_default": cur.to_json(),
+        },
     }
 
 

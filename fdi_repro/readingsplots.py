@@ -12,8 +12,17 @@ from pathlib import Path
 import numpy as np
 
 from .outputs import atomic_write, write_json
-from .readings import (AXES, CLAIM_IDS, HOLD, PAPER_CLAIMS, SearchResult, default_reading,
-                       marginal_effects, search_csv_rows, search_json)
+from .readings import (
+    AXES,
+    CLAIM_IDS,
+    HOLD,
+    PAPER_CLAIMS,
+    SearchResult,
+    default_reading,
+    marginal_effects,
+    search_csv_rows,
+    search_json,
+)
 
 __all__ = ["plot_heatmap", "plot_marginals", "marginal_table", "write_outputs"]
 
@@ -24,6 +33,7 @@ def _claim_labels() -> list[str]:
 
 def _figure(figsize):
     from matplotlib.figure import Figure
+
     return Figure(figsize=figsize, layout="constrained")
 
 
@@ -36,13 +46,19 @@ def plot_heatmap(result: SearchResult, n: int = 30):
     ax = fig.add_subplot(1, 1, 1)
     im = ax.imshow(M, vmin=0, vmax=1, cmap="viridis", aspect="auto")
     ax.set_xticks(range(len(CLAIM_IDS)), _claim_labels(), rotation=60, ha="right", fontsize=8)
-    ax.set_yticks(range(len(best)),
-                  [f"#{i + 1} ({r.n_holding}) " + r.reading.label for i, r in enumerate(best)],
-                  fontsize=6.5)
+    ax.set_yticks(
+        range(len(best)),
+        [f"#{i + 1} ({r.n_holding}) " + r.reading.label for i, r in enumerate(best)],
+        fontsize=6.5,
+    )
     ii, jj = np.nonzero(M >= HOLD)
     ax.plot(jj, ii, "w.", ms=3)
-    fig.colorbar(im, ax=ax, label=f"fraction of the {len(result.seeds)} seeds (dot: >= {HOLD:.0%})",
-                 shrink=0.8)
+    fig.colorbar(
+        im,
+        ax=ax,
+        label=f"fraction of the {len(result.seeds)} seeds (dot: >= {HOLD:.0%})",
+        shrink=0.8,
+    )
     ax.set_title(f"the {len(best)} best readings (in brackets: paper claims holding)", fontsize=10)
     return fig
 
@@ -57,11 +73,11 @@ def marginal_table(result: SearchResult) -> dict:
     out = {}
     others = {n: v for n, v in result.axes.items() if n not in fact_axes}
     if fact_axes:
-        out.update(marginal_effects(fact, {n: result.axes[n] for n in result.axes
-                                           if n in fact_axes}))
+        out.update(
+            marginal_effects(fact, {n: result.axes[n] for n in result.axes if n in fact_axes})
+        )
     base = default_reading()
-    one = [r for r in result.results
-           if len([n for n, v in r.reading.values if v != base[n]]) <= 1]
+    one = [r for r in result.results if len([n for n, v in r.reading.values if v != base[n]]) <= 1]
     for n, vals in others.items():
         sel = [r for r in one if all(r.reading[m] == base[m] for m in result.axes if m != n)]
         out[n] = marginal_effects(sel, {n: vals}, ref)[n]
@@ -78,8 +94,11 @@ def plot_marginals(result: SearchResult):
     for n, vals in tab.items():
         for v, eff in vals.items():
             rows.append([eff[c] for c in CLAIM_IDS])
-            labels.append(f"{n} = {v}" + (" *" if v == AXES[n].default else "")
-                          + (" (F)" if n in fact_axes else ""))
+            labels.append(
+                f"{n} = {v}"
+                + (" *" if v == AXES[n].default else "")
+                + (" (F)" if n in fact_axes else "")
+            )
     M = np.array(rows) if rows else np.zeros((0, len(CLAIM_IDS)))
     fig = _figure((13.0, 0.22 * len(rows) + 2.4))
     ax = fig.add_subplot(1, 1, 1)
@@ -87,9 +106,12 @@ def plot_marginals(result: SearchResult):
     ax.set_xticks(range(len(CLAIM_IDS)), _claim_labels(), rotation=60, ha="right", fontsize=8)
     ax.set_yticks(range(len(labels)), labels, fontsize=6.5)
     fig.colorbar(im, ax=ax, label="effect on the fraction of seeds", shrink=0.8)
-    ax.set_title("effect of each axis value (* = default). (F): factorial axes, main effect = "
-                 "mean over the factorial at the value minus the factorial's mean; others: "
-                 "change from the default", fontsize=8)
+    ax.set_title(
+        "effect of each axis value (* = default). (F): factorial axes, main effect = "
+        "mean over the factorial at the value minus the factorial's mean; others: "
+        "change from the default",
+        fontsize=8,
+    )
     return fig
 
 
@@ -105,8 +127,10 @@ def write_outputs(result: SearchResult, out_dir, plots: bool = True) -> dict:
 
     paths["readings.csv"] = atomic_write(out / "readings.csv", write, newline="")
     if plots:
-        for name, fig in (("heatmap.png", plot_heatmap(result)),
-                          ("marginals.png", plot_marginals(result))):
+        for name, fig in (
+            ("heatmap.png", plot_heatmap(result)),
+            ("marginals.png", plot_marginals(result)),
+        ):
             tmp = out / f".{name}.tmp.png"
             fig.savefig(tmp, dpi=110)
             tmp.replace(out / name)

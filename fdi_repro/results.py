@@ -28,23 +28,55 @@ from typing import Any
 import numpy as np
 
 from .diagnosis import DiagnosisConfig, DiagnosisResult
-from .experiments import (DEFAULT_SEED, FAULT_TIME, PAPER, Setup, RunSummary, nominal_model,
-                          run_experiments, setup, summarize)
+from .experiments import (
+    DEFAULT_SEED,
+    FAULT_TIME,
+    PAPER,
+    RunSummary,
+    Setup,
+    nominal_model,
+    run_experiments,
+    setup,
+    summarize,
+)
 from .influence import InfluenceSpec
+from .loopdelay import spectral_radius, ultimate_gain
 from .metrics import fraction_summary
 from .outputs import to_jsonable
-from .scenarios import fault_label
-from .loopdelay import spectral_radius, ultimate_gain
 from .pca import f_table_lookup, t2_factor
+from .scenarios import fault_label
 from .simulation import LoopConfig, simulate
 from .tuning import relay_autotune
 
-__all__ = ["Reproduction", "reproduce", "ComparisonRow", "comparison", "to_json_dict",
-           "comparison_markdown", "STATUSES", "eigenvalue_status", "variance_status",
-           "f_table_status", "sample_count_status", "relay_status", "instability_status",
-           "detection_delay_status", "isolation_status", "angle_status", "magnitude_status",
-           "STATUS_SEEDS", "relay_tuning", "HOLD_FRACTION", "PARTLY_FRACTION", "fraction_status", "ROW_KEYS",
-           "offline_statuses", "fault_statuses", "Evidence", "seed_evidence"]
+__all__ = [
+    "Reproduction",
+    "reproduce",
+    "ComparisonRow",
+    "comparison",
+    "to_json_dict",
+    "comparison_markdown",
+    "STATUSES",
+    "eigenvalue_status",
+    "variance_status",
+    "f_table_status",
+    "sample_count_status",
+    "relay_status",
+    "instability_status",
+    "detection_delay_status",
+    "isolation_status",
+    "angle_status",
+    "magnitude_status",
+    "STATUS_SEEDS",
+    "relay_tuning",
+    "HOLD_FRACTION",
+    "PARTLY_FRACTION",
+    "fraction_status",
+    "ROW_KEYS",
+    "offline_statuses",
+    "fault_statuses",
+    "Evidence",
+    "seed_evidence",
+]
 
 STATUSES = ("reproduced", "partly", "not reproduced")
 
@@ -56,14 +88,27 @@ HOLD_FRACTION = 0.8
 PARTLY_FRACTION = 0.5
 
 #: Claim ids of the comparison rows, in table order.
-ROW_KEYS = ("eigenvalues", "variance_2pc", "f_table", "nominal_samples", "relay_pi",
-            "f1b_unstable", "F1a.detection_delay", "F1a.isolation", "F1a.angle",
-            "F1a.magnitude", "F1b.detection_delay", "F1b.isolation", "F1b.angle")
+ROW_KEYS = (
+    "eigenvalues",
+    "variance_2pc",
+    "f_table",
+    "nominal_samples",
+    "relay_pi",
+    "f1b_unstable",
+    "F1a.detection_delay",
+    "F1a.isolation",
+    "F1a.angle",
+    "F1a.magnitude",
+    "F1b.detection_delay",
+    "F1b.isolation",
+    "F1b.angle",
+)
 
 
 # ------------------------------------------------------------------ the rules, one per row kind
 # Pure functions of the numbers only, so each rule can be tested on constructed values; the
 # tolerances are the ones the rows' reasons state.
+
 
 def _three(full: bool, half: bool) -> str:
     """``"reproduced"`` if ``full``, else ``"partly"`` if ``half``, else ``"not reproduced"``."""
@@ -134,8 +179,9 @@ def detection_delay_status(ours: float | None, paper: float) -> str:
     return _three(abs(ours - paper) <= max(2.0, 0.3 * paper), True)
 
 
-def isolation_status(first_correct_s: float | None, correct_fraction: float | None,
-                     final_label: str, want: str) -> str:
+def isolation_status(
+    first_correct_s: float | None, correct_fraction: float | None, final_label: str, want: str
+) -> str:
     """Isolation of the fault as ``want`` (e.g. ``"R+"``) within 1 s of detection.
 
     Reproduced: first correct isolation at most 1 s after the detection and correct on at least
@@ -144,8 +190,10 @@ def isolation_status(first_correct_s: float | None, correct_fraction: float | No
     """
     most = (correct_fraction or 0.0) >= 0.5
     found = first_correct_s is not None
-    return _three(first_correct_s is not None and first_correct_s <= 1.0 and most,
-                  found and (most or final_label == want))
+    return _three(
+        first_correct_s is not None and first_correct_s <= 1.0 and most,
+        found and (most or final_label == want),
+    )
 
 
 def angle_status(ours: float | None, target: float) -> str:
@@ -179,8 +227,9 @@ def fraction_status(statuses) -> str:
     return _three(ok >= HOLD_FRACTION * n, half >= PARTLY_FRACTION * n)
 
 
-def offline_statuses(eigenvalues, explained_2pc: float, n_samples: int, relay: dict,
-                     rho_half_r: float) -> dict:
+def offline_statuses(
+    eigenvalues, explained_2pc: float, n_samples: int, relay: dict, rho_half_r: float
+) -> dict:
     """Statuses of the rows that do not depend on the on-line runs, keyed by :data:`ROW_KEYS`.
 
     ``eigenvalues`` and ``explained_2pc`` of one nominal PCA model; ``relay`` as
@@ -190,11 +239,15 @@ def offline_statuses(eigenvalues, explained_2pc: float, n_samples: int, relay: d
     return {
         "eigenvalues": eigenvalue_status(eigenvalues, PAPER["eigenvalues"]),
         "variance_2pc": variance_status(explained_2pc, PAPER["explained_variance_2pc"]),
-        "f_table": f_table_status(f_table_lookup(PAPER["F"], a=PAPER["n_components"]),
-                                  PAPER["n_components"], PAPER["window"]),
+        "f_table": f_table_status(
+            f_table_lookup(PAPER["F"], a=PAPER["n_components"]),
+            PAPER["n_components"],
+            PAPER["window"],
+        ),
         "nominal_samples": sample_count_status(n_samples, PAPER["n_nominal_samples"]),
-        "relay_pi": relay_status((ah["Kp"], zn["Kp"]), (ah["Ti"], zn["Ti"]), PAPER["Kp"],
-                                 PAPER["Ti"]),
+        "relay_pi": relay_status(
+            (ah["Kp"], zn["Kp"]), (ah["Ti"], zn["Ti"]), PAPER["Kp"], PAPER["Ti"]
+        ),
         "f1b_unstable": instability_status(rho_half_r),
     }
 
@@ -206,14 +259,19 @@ def fault_statuses(name: str, sm: RunSummary) -> dict:
         raise ValueError(f"name must be 'F1a' or 'F1b', got {name!r}")
     p = PAPER[name]
     want = fault_label(p["isolated_parameter"], p["isolated_sign"])
-    out = {f"{name}.detection_delay": detection_delay_status(sm.detection_delay_s,
-                                                             p["detection_delay_s"]),
-           f"{name}.isolation": isolation_status(sm.isolation_after_detection_s,
-                                                 sm.correct_fraction, _iso_label(sm), want),
-           f"{name}.angle": angle_status(sm.final_angles_deg.get("R"), p["final_angle_deg"])}
+    out = {
+        f"{name}.detection_delay": detection_delay_status(
+            sm.detection_delay_s, p["detection_delay_s"]
+        ),
+        f"{name}.isolation": isolation_status(
+            sm.isolation_after_detection_s, sm.correct_fraction, _iso_label(sm), want
+        ),
+        f"{name}.angle": angle_status(sm.final_angles_deg.get("R"), p["final_angle_deg"]),
+    }
     if "fault_magnitude" in p:
-        out[f"{name}.magnitude"] = magnitude_status(sm.fault_magnitude, p["fault_magnitude"],
-                                                    p["true_magnitude"])
+        out[f"{name}.magnitude"] = magnitude_status(
+            sm.fault_magnitude, p["fault_magnitude"], p["true_magnitude"]
+        )
     return out
 
 
@@ -254,8 +312,9 @@ def _training_records(loop: LoopConfig, diagnosis: DiagnosisConfig, seeds):
     return [rec.run(i) for i in range(rec.n_runs)]
 
 
-def seed_evidence(s: Setup, seeds, relay: dict, rho_half_r: float, ramp: float = 0.0,
-                  training_seeds=None) -> Evidence:
+def seed_evidence(
+    s: Setup, seeds, relay: dict, rho_half_r: float, ramp: float = 0.0, training_seeds=None
+) -> Evidence:
     """Apply every row's rule to F1a and F1b on each of ``seeds`` (see the module notes).
 
     The off-line rows are judged on the models trained on ``training_seeds`` (default: the
@@ -268,8 +327,11 @@ def seed_evidence(s: Setup, seeds, relay: dict, rho_half_r: float, ramp: float =
         raise ValueError("seeds must not be empty")
     cfg = s.diagnosis
     if training_seeds is None:
-        training_seeds = (seeds if cfg.training == "same-run"
-                          else tuple(cfg.training_seed + i for i in range(len(seeds))))
+        training_seeds = (
+            seeds
+            if cfg.training == "same-run"
+            else tuple(cfg.training_seed + i for i in range(len(seeds)))
+        )
     training_seeds = tuple(int(x) for x in training_seeds)
     eig, ev2 = [], []
     for rec in _training_records(s.loop, cfg, training_seeds):
@@ -282,11 +344,14 @@ def seed_evidence(s: Setup, seeds, relay: dict, rho_half_r: float, ramp: float =
         sums = {"F1a": [summarize(r, 0) for r in pairs], "F1b": [summarize(r, 1) for r in pairs]}
     else:
         res = run_experiments(["F1a"] * n + ["F1b"] * n, list(seeds) * 2, s, ramp=ramp)
-        sums = {"F1a": [summarize(res, i) for i in range(n)],
-                "F1b": [summarize(res, n + i) for i in range(n)]}
+        sums = {
+            "F1a": [summarize(res, i) for i in range(n)],
+            "F1b": [summarize(res, n + i) for i in range(n)],
+        }
     statuses: dict = {k: [] for k in ROW_KEYS}
-    fixed = offline_statuses(s.nominal.pca.eigenvalues, 0.0, s.nominal.samples.shape[0], relay,
-                             rho_half_r)
+    fixed = offline_statuses(
+        s.nominal.pca.eigenvalues, 0.0, s.nominal.samples.shape[0], relay, rho_half_r
+    )
     for k in ("f_table", "nominal_samples", "relay_pi", "f1b_unstable"):
         statuses[k].append(fixed[k])
     for e, v in zip(eig, ev2):
@@ -297,9 +362,14 @@ def seed_evidence(s: Setup, seeds, relay: dict, rho_half_r: float, ramp: float =
         for sm in sums[name]:
             for k, v in fault_statuses(name, sm).items():
                 statuses[k].append(v)
-    return Evidence(seeds=seeds, training_seeds=training_seeds, summaries=sums,
-                    eigenvalues=np.array(eig), explained_2pc=np.array(ev2),
-                    statuses={k: tuple(v) for k, v in statuses.items()})
+    return Evidence(
+        seeds=seeds,
+        training_seeds=training_seeds,
+        summaries=sums,
+        eigenvalues=np.array(eig),
+        explained_2pc=np.array(ev2),
+        statuses={k: tuple(v) for k, v in statuses.items()},
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -345,8 +415,10 @@ def relay_tuning(loop: LoopConfig) -> dict:
     """
     Ku, Tu = ultimate_gain(loop)
     out: dict[str, Any] = {"exact_Ku": Ku, "exact_Tu": Tu}
-    for key, rule in (("astrom_hagglund", "modified-ziegler-nichols"),
-                      ("ziegler_nichols", "ziegler-nichols")):
+    for key, rule in (
+        ("astrom_hagglund", "modified-ziegler-nichols"),
+        ("ziegler_nichols", "ziegler-nichols"),
+    ):
         try:
             r = relay_autotune(loop, rule=rule)
             out[key] = {"Kp": r.Kp, "Ti": r.Ti, "Ku": r.Ku, "Tu": r.Tu}
@@ -357,10 +429,16 @@ def relay_tuning(loop: LoopConfig) -> dict:
     return out
 
 
-def reproduce(seed: int = DEFAULT_SEED, loop: LoopConfig = LoopConfig(),
-              diagnosis: DiagnosisConfig = DiagnosisConfig(),
-              influence: str | InfluenceSpec = "central", *, theta_nom: str = "rls-mean",
-              ramp: float = 0.0, seeds=STATUS_SEEDS) -> Reproduction:
+def reproduce(
+    seed: int = DEFAULT_SEED,
+    loop: LoopConfig = LoopConfig(),
+    diagnosis: DiagnosisConfig = DiagnosisConfig(),
+    influence: str | InfluenceSpec = "central",
+    *,
+    theta_nom: str = "rls-mean",
+    ramp: float = 0.0,
+    seeds=STATUS_SEEDS,
+) -> Reproduction:
     """Run the paper's experiments F1a and F1b (batched) with the given configuration.
 
     Parameters
@@ -379,16 +457,28 @@ def reproduce(seed: int = DEFAULT_SEED, loop: LoopConfig = LoopConfig(),
     res = run_experiments(["F1a", "F1b"], [seed, seed], s, ramp=ramp)
     summaries = {"F1a": summarize(res, 0), "F1b": summarize(res, 1)}
     relay = relay_tuning(loop)
-    rho = {"R": spectral_radius(loop), "1.5R": spectral_radius(loop.scaled("R", 1.5)),
-           "0.5R": spectral_radius(loop.scaled("R", 0.5))}
+    rho = {
+        "R": spectral_radius(loop),
+        "1.5R": spectral_radius(loop.scaled("R", 1.5)),
+        "0.5R": spectral_radius(loop.scaled("R", 0.5)),
+    }
     seeds = tuple(seeds)
     if seeds:
         ev = seed_evidence(s, seeds, relay, rho["0.5R"], ramp)
     else:
-        ev = seed_evidence(s, (seed,), relay, rho["0.5R"], ramp,
-                           training_seeds=(diagnosis.training_seed,))
-    return Reproduction(seed=seed, setup=s, result=res, summaries=summaries, relay=relay,
-                        rho=rho, evidence=ev, ramp=ramp)
+        ev = seed_evidence(
+            s, (seed,), relay, rho["0.5R"], ramp, training_seeds=(diagnosis.training_seed,)
+        )
+    return Reproduction(
+        seed=seed,
+        setup=s,
+        result=res,
+        summaries=summaries,
+        relay=relay,
+        rho=rho,
+        evidence=ev,
+        ramp=ramp,
+    )
 
 
 @dataclass(frozen=True)
@@ -423,8 +513,10 @@ def _seed_note(ev: Evidence, key: str) -> str:
     f = ev.fraction(key)
     lo, hi = f["ci"]
     what = "training runs" if key in ("eigenvalues", "variance_2pc") else "seeds"
-    return (f"; rule met on {f['k']}/{f['n']} {what} ({100 * f['value']:.0f} %, 95 % CI "
-            f"{100 * lo:.0f}-{100 * hi:.0f} %)")
+    return (
+        f"; rule met on {f['k']}/{f['n']} {what} ({100 * f['value']:.0f} %, 95 % CI "
+        f"{100 * lo:.0f}-{100 * hi:.0f} %)"
+    )
 
 
 def comparison(rep: Reproduction) -> list[ComparisonRow]:
@@ -440,43 +532,85 @@ def comparison(rep: Reproduction) -> list[ComparisonRow]:
     eig = pca.eigenvalues
     paper_eig = np.array(PAPER["eigenvalues"])
     rel = np.abs(eig[:3] - paper_eig[:3]) / paper_eig[:3]
-    agg = ("; status: reproduced if the rule is met on >= 80 % of the seeds, partly if it is at "
-           "least partly met on >= 50 %")
+    agg = (
+        "; status: reproduced if the rule is met on >= 80 % of the seeds, partly if it is at "
+        "least partly met on >= 50 %"
+    )
 
     def add(key, section, quantity, paper, ours, reason):
-        rows.append(ComparisonRow(section, quantity, paper, ours + _seed_note(ev, key),
-                                  fraction_status(ev.statuses[key]), reason + agg))
+        rows.append(
+            ComparisonRow(
+                section,
+                quantity,
+                paper,
+                ours + _seed_note(ev, key),
+                fraction_status(ev.statuses[key]),
+                reason + agg,
+            )
+        )
 
-    add("eigenvalues", "III.C", "eigenvalues of the nominal PCA", " ".join(f"{v:.3g}" for v in paper_eig),
-        " ".join(f"{v:.3g}" for v in eig) + "; median over the training runs "
+    add(
+        "eigenvalues",
+        "III.C",
+        "eigenvalues of the nominal PCA",
+        " ".join(f"{v:.3g}" for v in paper_eig),
+        " ".join(f"{v:.3g}" for v in eig)
+        + "; median over the training runs "
         + " ".join(f"{v:.3g}" for v in np.median(ev.eigenvalues, axis=0)),
-        f"example run: first three within {100 * rel.max():.0f} % (rule: 25 %); fourth {eig[3]:.3g} vs 0.139 "
-        f"(rule: 50 %); the fifth is ~0 in both: the static-gain constraint A(1) = B(1) of the "
-        f"closed loop makes the parameters linearly dependent")
+        f"example run: first three within {100 * rel.max():.0f} % (rule: 25 %); "
+        f"fourth {eig[3]:.3g} vs 0.139 (rule: 50 %); the fifth is ~0 in both: the static-gain "
+        f"constraint A(1) = B(1) of the closed loop makes the parameters linearly dependent",
+    )
     ev2 = float(pca.cumulative_variance[1])
-    add("variance_2pc", "III.C", "variance explained by 2 PCs", "89 %",
+    add(
+        "variance_2pc",
+        "III.C",
+        "variance explained by 2 PCs",
+        "89 %",
         f"{100 * ev2:.1f} %; median {100 * np.median(ev.explained_2pc):.1f} %",
         "rule: within 3 points; the percent-variance test (80 %) keeps a = "
-        f"{pca.n_components} as in the paper")
+        f"{pca.n_components} as in the paper",
+    )
     hits = f_table_lookup(PAPER["F"], a=PAPER["n_components"])
     hit_txt = ", ".join(f"F_{h[0]:g}({h[1]},{h[2]})" for h in hits) or "no table entry"
-    add("f_table", "III.C", "F_alpha(a, n-a) for n = L = 15, a = 2", "12.97", hit_txt,
+    add(
+        "f_table",
+        "III.C",
+        "F_alpha(a, n-a) for n = L = 15, a = 2",
+        "12.97",
+        hit_txt,
         f"12.97 is {hit_txt} (alpha = 0.001 with 12 denominator d.o.f.), not F(2, 13) = 12.31 "
         f"as n = 15, a = 2 would give; threshold used = eq. (7) factor {t2_factor(2, 15):.3f} "
-        f"x 12.97 x 1.2 = {s.nominal.limit:.2f}")
-    add("nominal_samples", "III.C", "nominal samples for the PCA model", "around 2400",
+        f"x 12.97 x 1.2 = {s.nominal.limit:.2f}",
+    )
+    add(
+        "nominal_samples",
+        "III.C",
+        "nominal samples for the PCA model",
+        "around 2400",
         f"{s.nominal.samples.shape[0]}",
-        "40-840 s of a fault-free run: start-up ends at 2 tau_s = 40 s (our choice, stated)")
+        "40-840 s of a fault-free run: start-up ends at 2 tau_s = 40 s (our choice, stated)",
+    )
     ah, zn = rep.relay["astrom_hagglund"], rep.relay["ziegler_nichols"]
     d = s.loop.delay
-    add("relay_pi", "III.B", "relay-tuned PI (Kp, Ti)", "1.69, 6.42 s",
+    add(
+        "relay_pi",
+        "III.B",
+        "relay-tuned PI (Kp, Ti)",
+        "1.69, 6.42 s",
         f"{ah['Kp']:.2f}, {ah['Ti']:.2f} s (0.4Ku/0.8Tu); {zn['Kp']:.2f}, {zn['Ti']:.2f} s (Z-N)",
         f"relay on the simulated loop with delay d = {d}; rule: within 10 % by either rule; "
-        f"exact ultimate gain {rep.relay['exact_Ku']:.2f}, period {rep.relay['exact_Tu']:.2f} s")
-    add("f1b_unstable", "IV", "F1b (0.5R): PI cannot stabilise the loop", "unstable",
+        f"exact ultimate gain {rep.relay['exact_Ku']:.2f}, period {rep.relay['exact_Tu']:.2f} s",
+    )
+    add(
+        "f1b_unstable",
+        "IV",
+        "F1b (0.5R): PI cannot stabilise the loop",
+        "unstable",
         f"spectral radius {rep.rho['0.5R']:.3f}",
         f"linear loop with the paper's PI and d = {d}: {rep.rho['R']:.3f} (R), "
-        f"{rep.rho['1.5R']:.3f} (1.5R), {rep.rho['0.5R']:.3f} (0.5R); rule: > 1")
+        f"{rep.rho['1.5R']:.3f} (1.5R), {rep.rho['0.5R']:.3f} (0.5R); rule: > 1",
+    )
     names = s.imx.names
     sep = s.imx.angle_between(names[0], names[1]) if len(names) > 1 else float("nan")
     for name in ("F1a", "F1b"):
@@ -484,34 +618,55 @@ def comparison(rep: Reproduction) -> list[ComparisonRow]:
         p = PAPER[name]
         dd = sm.detection_delay_s
         st = detection_delay_status(dd, p["detection_delay_s"])
-        why = {"reproduced": "within max(2 s, 30 %)",
-               "partly": "detected, but outside max(2 s, 30 %) of the paper's delay",
-               "not reproduced": "not detected"}[st]
-        add(f"{name}.detection_delay", "IV", f"{name}: detection delay",
-            f"{p['detection_delay_s']:g} s", _fmt(dd, 1) + (" s" if dd is not None else ""),
+        why = {
+            "reproduced": "within max(2 s, 30 %)",
+            "partly": "detected, but outside max(2 s, 30 %) of the paper's delay",
+            "not reproduced": "not detected",
+        }[st]
+        add(
+            f"{name}.detection_delay",
+            "IV",
+            f"{name}: detection delay",
+            f"{p['detection_delay_s']:g} s",
+            _fmt(dd, 1) + (" s" if dd is not None else ""),
             f"rule: within max(2 s, 30 %) (partly: detected); seed {rep.seed}: {why}; false "
-            f"alarms before the fault: {sm.false_alarms_before_fault}")
+            f"alarms before the fault: {sm.false_alarms_before_fault}",
+        )
         want = fault_label(p["isolated_parameter"], p["isolated_sign"])
         ia = sm.isolation_after_detection_s
         cf = sm.correct_fraction or 0.0
-        add(f"{name}.isolation", "IV", f"{name}: isolated as {want} within 1 s of detection",
+        add(
+            f"{name}.isolation",
+            "IV",
+            f"{name}: isolated as {want} within 1 s of detection",
             f"{want}, <= 1 s",
             f"{_iso_label(sm)} at end; first correct {_fmt(ia, 1)}"
             + (" s after detection" if ia is not None else "")
             + f"; correct on {100 * cf:.0f} % of detected samples",
             "rule: first correct <= 1 s and correct on most detected samples (partly: correct "
             f"later, on most samples or at the end); Omega_R and Omega_Kp are {sep:.0f} deg "
-            f"apart: R+ is within {180 - sep:.0f} deg of Kp- (and R- of Kp+)")
+            f"apart: R+ is within {180 - sep:.0f} deg of Kp- (and R- of Kp+)",
+        )
         ang = sm.final_angles_deg.get("R")
         target = p["final_angle_deg"]
-        add(f"{name}.angle", "IV", f"{name}: angle to Omega_R tends to", f"{target:g} deg",
-            f"{_fmt(ang, 0)} deg", "mean of the last 30 s; rule: within 15 deg (partly: 45 deg)")
+        add(
+            f"{name}.angle",
+            "IV",
+            f"{name}: angle to Omega_R tends to",
+            f"{target:g} deg",
+            f"{_fmt(ang, 0)} deg",
+            "mean of the last 30 s; rule: within 15 deg (partly: 45 deg)",
+        )
         if "fault_magnitude" in p:
             fm = sm.fault_magnitude
-            add(f"{name}.magnitude", "IV", f"{name}: estimated fault magnitude (eq. 12)",
-                f"about {p['fault_magnitude']:g} (true {p['true_magnitude']:g})", _fmt(fm, 2),
-                "mean over the last 30 s on Omega_R; rule: within 0.15 of 0.6 (partly: right "
-                "sign)")
+            add(
+                f"{name}.magnitude",
+                "IV",
+                f"{name}: estimated fault magnitude (eq. 12)",
+                f"about {p['fault_magnitude']:g} (true {p['true_magnitude']:g})",
+                _fmt(fm, 2),
+                "mean over the last 30 s on Omega_R; rule: within 0.15 of 0.6 (partly: right sign)",
+            )
     return rows
 
 
@@ -525,14 +680,21 @@ def to_json_dict(rep: Reproduction) -> dict:
         "n_components": int(pca.n_components),
         "t2_threshold": float(s.nominal.limit),
         "theta_nom": s.nominal.theta_nom.tolist(),
-        "influence_matrix": {"names": list(s.imx.names), "Omega": s.imx.Omega.tolist(),
-                             "angle_between_deg": (s.imx.angle_between(*s.imx.names[:2])
-                                                   if s.imx.p > 1 else None)},
+        "influence_matrix": {
+            "names": list(s.imx.names),
+            "Omega": s.imx.Omega.tolist(),
+            "angle_between_deg": (s.imx.angle_between(*s.imx.names[:2]) if s.imx.p > 1 else None),
+        },
         "relay_tuning": rep.relay,
         "spectral_radius": rep.rho,
-        "config": {"loop": s.loop, "diagnosis": s.diagnosis, "seed": rep.seed,
-                   "training_seed": s.diagnosis.training_seed, "fault_time_s": FAULT_TIME,
-                   "loop_delay_samples": s.loop.delay},
+        "config": {
+            "loop": s.loop,
+            "diagnosis": s.diagnosis,
+            "seed": rep.seed,
+            "training_seed": s.diagnosis.training_seed,
+            "fault_time_s": FAULT_TIME,
+            "loop_delay_samples": s.loop.delay,
+        },
         "paper": PAPER,
         "comparison": [asdict(r) | {"claim": k} for k, r in zip(ROW_KEYS, comparison(rep))],
         "evidence": _evidence_json(rep.evidence),
@@ -545,23 +707,32 @@ def to_json_dict(rep: Reproduction) -> dict:
 
 def _evidence_json(ev: Evidence) -> dict:
     """The per-seed numbers behind the statuses (``results.json``'s ``evidence``)."""
-    return {"seeds": list(ev.seeds), "training_seeds": list(ev.training_seeds),
-            "hold_fraction": HOLD_FRACTION, "partly_fraction": PARTLY_FRACTION,
-            "runs": {name: [sm.to_dict() for sm in sums] for name, sums in ev.summaries.items()},
-            "eigenvalues": ev.eigenvalues.tolist(),
-            "explained_variance_2pc": ev.explained_2pc.tolist(),
-            "fractions": {k: ev.fraction(k) for k in ROW_KEYS}}
+    return {
+        "seeds": list(ev.seeds),
+        "training_seeds": list(ev.training_seeds),
+        "hold_fraction": HOLD_FRACTION,
+        "partly_fraction": PARTLY_FRACTION,
+        "runs": {name: [sm.to_dict() for sm in sums] for name, sums in ev.summaries.items()},
+        "eigenvalues": ev.eigenvalues.tolist(),
+        "explained_variance_2pc": ev.explained_2pc.tolist(),
+        "fractions": {k: ev.fraction(k) for k in ROW_KEYS},
+    }
 
 
 def comparison_markdown(rep: Reproduction) -> str:
     """The ``comparison.md`` table: paper beside ours, status and a one-line reason."""
     n = len(rep.evidence.seeds)
-    lines = [f"# Reproduction report (example seed {rep.seed}, statuses over {n} seeds, "
-             f"loop delay d = {rep.setup.loop.delay})", "",
-             "| section | quantity | paper | ours | status | reason |",
-             "|---|---|---|---|---|---|"]
+    lines = [
+        f"# Reproduction report (example seed {rep.seed}, statuses over {n} seeds, "
+        f"loop delay d = {rep.setup.loop.delay})",
+        "",
+        "| section | quantity | paper | ours | status | reason |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in comparison(rep):
-        lines.append(f"| {r.section} | {r.quantity} | {r.paper} | {r.ours} | **{r.status}** | {r.reason} |")
+        lines.append(
+            f"| {r.section} | {r.quantity} | {r.paper} | {r.ours} | **{r.status}** | {r.reason} |"
+        )
     counts = {s: sum(r.status == s for r in comparison(rep)) for s in STATUSES}
     lines += ["", ", ".join(f"{v} {k}" for k, v in counts.items())]
     return "\n".join(lines) + "\n"

@@ -89,7 +89,9 @@ class ForgettingSchedule:
             object.__setattr__(self, "Ts", check_positive(self.Ts, "Ts"))
         for name in ("tau_s", "tau_n", "tau_f", "beta"):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
-        object.__setattr__(self, "startup", check_positive(self.startup, "startup", allow_zero=True))
+        object.__setattr__(
+            self, "startup", check_positive(self.startup, "startup", allow_zero=True)
+        )
         if self.recover is not None:
             object.__setattr__(self, "recover", check_positive(self.recover, "recover"))
         for name in ("tau_s", "tau_n", "tau_f"):
@@ -101,7 +103,7 @@ class ForgettingSchedule:
         """The sampling period in use: ``Ts``, or the paper's 1/3 s when it is unset."""
         return 1.0 / 3.0 if self.Ts is None else self.Ts
 
-    def for_period(self, Ts: float) -> "ForgettingSchedule":
+    def for_period(self, Ts: float) -> ForgettingSchedule:
         """This schedule with the loop's sampling period (a ValueError if ``Ts`` is set and
         differs)."""
         Ts = check_positive(Ts, "Ts")
@@ -123,8 +125,15 @@ class ForgettingSchedule:
 
     def kernel_args(self) -> tuple[float, float, float, float, float, int, int]:
         """``(Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)`` for the kernels."""
-        return (self.period, self.tau_s, self.tau_n, self.tau_f, self.beta, self.startup_steps,
-                self.recover_steps)
+        return (
+            self.period,
+            self.tau_s,
+            self.tau_n,
+            self.tau_f,
+            self.beta,
+            self.startup_steps,
+            self.recover_steps,
+        )
 
     def tau(self, k, k_f=None) -> np.ndarray:
         """Memory horizon ``tau(k)`` in samples (the estimator's own formula, compiled).
@@ -149,12 +158,16 @@ class ForgettingSchedule:
         try:
             kk, kf = np.broadcast_arrays(kk, kf)
         except ValueError:
-            raise ValueError(f"k and k_f must broadcast, got shapes {np.shape(k)} and "
-                             f"{np.shape(k_f)}") from None
+            raise ValueError(
+                f"k and k_f must broadcast, got shapes {np.shape(k)} and {np.shape(k_f)}"
+            ) from None
         out = np.empty(kk.size)
-        kernels.tau_values(np.ascontiguousarray(kk, dtype=np.int64).ravel(),
-                           np.ascontiguousarray(kf, dtype=np.int64).ravel(), *self.kernel_args(),
-                           out)
+        kernels.tau_values(
+            np.ascontiguousarray(kk, dtype=np.int64).ravel(),
+            np.ascontiguousarray(kf, dtype=np.int64).ravel(),
+            *self.kernel_args(),
+            out,
+        )
         return out.reshape(kk.shape)
 
     def lam(self, k, k_f=None) -> np.ndarray:
@@ -195,8 +208,9 @@ class RLSResult:
     tau: np.ndarray
 
 
-def _schedule_args(f: ForgettingSchedule | float) -> tuple[float, float, float, float, float,
-                                                            float, int, int]:
+def _schedule_args(
+    f: ForgettingSchedule | float,
+) -> tuple[float, float, float, float, float, float, int, int]:
     """``(const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)``:
     ``const_lam = 0`` selects the schedule."""
     if isinstance(f, ForgettingSchedule):
@@ -246,8 +260,16 @@ class RecursiveLeastSquares:
         Whether the wind-up guard acted in the last step.
     """
 
-    def __init__(self, n_params: int, n_runs: int = 1, forgetting=ForgettingSchedule(),
-                 theta0=None, p0: float = 1e3, trace_max: float | None = None, k0: int = 0):
+    def __init__(
+        self,
+        n_params: int,
+        n_runs: int = 1,
+        forgetting=ForgettingSchedule(),
+        theta0=None,
+        p0: float = 1e3,
+        trace_max: float | None = None,
+        k0: int = 0,
+    ):
         m = check_int(n_params, "n_params", minimum=1)
         n = check_int(n_runs, "n_runs", minimum=1)
         self.forgetting = _forgetting(forgetting)
@@ -290,8 +312,10 @@ class RecursiveLeastSquares:
         else:
             mask = np.asarray(mask)
             if mask.shape != (self.n_runs,) or mask.dtype != bool:
-                raise ValueError(f"mask must be a bool array of shape ({self.n_runs},), got "
-                                 f"{mask.dtype} {mask.shape}")
+                raise ValueError(
+                    f"mask must be a bool array of shape ({self.n_runs},), got "
+                    f"{mask.dtype} {mask.shape}"
+                )
             self.k_f[mask] = self.k
 
     def current_lambda(self) -> np.ndarray:
@@ -327,16 +351,32 @@ class RecursiveLeastSquares:
             lam = 1.0 - 1.0 / self.tau
         used = np.empty(n)
         guarded = np.empty(n, dtype=bool)
-        kernels.rls_rows(self.theta, self.P, np.ascontiguousarray(phi), np.ascontiguousarray(y),
-                         lam, self.trace_max, used, guarded)
+        kernels.rls_rows(
+            self.theta,
+            self.P,
+            np.ascontiguousarray(phi),
+            np.ascontiguousarray(y),
+            lam,
+            self.trace_max,
+            used,
+            guarded,
+        )
         self.lam = used
         self.guarded = guarded
         self.k += 1
         return self.theta
 
 
-def rls(Phi, y, forgetting=ForgettingSchedule(), start: int = 0, theta0=None, p0: float = 1e3,
-        trace_max: float | None = None, detections=None) -> RLSResult:
+def rls(
+    Phi,
+    y,
+    forgetting=ForgettingSchedule(),
+    start: int = 0,
+    theta0=None,
+    p0: float = 1e3,
+    trace_max: float | None = None,
+    detections=None,
+) -> RLSResult:
     """Run RLS over whole records (batched, compiled); the update of :class:`RecursiveLeastSquares`.
 
     Parameters
@@ -393,13 +433,28 @@ def rls(Phi, y, forgetting=ForgettingSchedule(), start: int = 0, theta0=None, p0
         elif d.shape == (n, K) and d.dtype == bool:
             det[:] = d
         else:
-            raise ValueError(f"detections must be ints of shape ({n},) or a bool mask of shape "
-                             f"({n}, {K}), got {d.dtype} {d.shape}")
+            raise ValueError(
+                f"detections must be ints of shape ({n},) or a bool mask of shape "
+                f"({n}, {K}), got {d.dtype} {d.shape}"
+            )
     theta = np.empty((n, K, m))
     lam = np.empty((n, K))
     tau = np.empty((n, K))
     guarded = np.zeros((n, K), dtype=bool)
     P = np.empty((n, m, m))
-    kernels.rls_series(np.ascontiguousarray(Phi), np.ascontiguousarray(y), th0, p0, start, det,
-                       *_schedule_args(f), trace_max, theta, lam, tau, guarded, P)
+    kernels.rls_series(
+        np.ascontiguousarray(Phi),
+        np.ascontiguousarray(y),
+        th0,
+        p0,
+        start,
+        det,
+        *_schedule_args(f),
+        trace_max,
+        theta,
+        lam,
+        tau,
+        guarded,
+        P,
+    )
     return RLSResult(theta=theta, lam=lam, P=P, guarded=guarded, tau=tau)

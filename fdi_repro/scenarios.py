@@ -21,8 +21,16 @@ import numpy as np
 from ._validate import check_int, check_positive
 from .simulation import FAULT_PARAMETERS, LoopConfig
 
-__all__ = ["FAULT_TIME", "Scenario", "ScenarioSpec", "parse_scenario", "DEFAULT_SCENARIOS",
-           "check_scenarios", "run_seed", "fault_label"]
+__all__ = [
+    "FAULT_TIME",
+    "Scenario",
+    "ScenarioSpec",
+    "parse_scenario",
+    "DEFAULT_SCENARIOS",
+    "check_scenarios",
+    "run_seed",
+    "fault_label",
+]
 
 #: Fault time of the paper's experiments [s].
 FAULT_TIME = 840.0
@@ -103,20 +111,24 @@ def parse_scenario(spec: ScenarioSpec) -> Scenario:
     if s == "nominal":
         return Scenario("nominal", None, 1.0)
     if s.count("*") != 1:
-        raise ValueError(f"scenarios: unknown scenario {spec!r}; use 'nominal' or "
-                         f"'<parameter>*<factor>' with a parameter in {FAULT_PARAMETERS}")
+        raise ValueError(
+            f"scenarios: unknown scenario {spec!r}; use 'nominal' or "
+            f"'<parameter>*<factor>' with a parameter in {FAULT_PARAMETERS}"
+        )
     name, factor = s.split("*")
     name = name.strip()
     if name not in FAULT_PARAMETERS:
-        raise ValueError(f"scenarios: unknown parameter {name!r} in {spec!r}; "
-                         f"choose from {FAULT_PARAMETERS}")
+        raise ValueError(
+            f"scenarios: unknown parameter {name!r} in {spec!r}; choose from {FAULT_PARAMETERS}"
+        )
     try:
         f = float(factor)
     except ValueError:
         raise ValueError(f"scenarios: bad factor {factor!r} in {spec!r}") from None
     if not (math.isfinite(f) and f > 0 and f != 1.0):
-        raise ValueError(f"scenarios: factor must be finite, > 0 and != 1, got {factor!r} in "
-                         f"{spec!r}")
+        raise ValueError(
+            f"scenarios: factor must be finite, > 0 and != 1, got {factor!r} in {spec!r}"
+        )
     return Scenario(f"{name}*{f:g}", name, f)
 
 
@@ -125,7 +137,8 @@ def parse_scenario(spec: ScenarioSpec) -> Scenario:
 DEFAULT_SCENARIOS = tuple(
     [parse_scenario("nominal")]
     + [parse_scenario(f"{p}*{f:g}") for p in ("R", "Kp") for f in (0.5, 0.75, 0.9, 1.1, 1.25, 1.5)]
-    + [parse_scenario("J*1.5"), parse_scenario("sensor_gain*0.9")])
+    + [parse_scenario("J*1.5"), parse_scenario("sensor_gain*0.9")]
+)
 
 
 def check_scenarios(scenarios: str | Scenario | Iterable[ScenarioSpec]) -> tuple[Scenario, ...]:
@@ -150,8 +163,6 @@ def run_seed(seed: int, run: int) -> int:
     check_int(seed, "seed", minimum=0)
     check_int(run, "run", minimum=0)
     return int(np.random.SeedSequence(seed, spawn_key=(run,)).generate_state(1, np.uint32)[0])
-
-
 
 
 @lru_cache(maxsize=1024)

@@ -24,10 +24,15 @@ from .simulation import SimRecord
 __all__ = ["fig_structured"]
 
 
-def fig_structured(record: SimRecord, result: SchemeResult, signals: Mapping[str, Any],
-                   run: int = 0,
-                   title: str | None = None, path: str | PathLike | None = None,
-                   window: tuple[float, float] | None = None) -> Figure:
+def fig_structured(
+    record: SimRecord,
+    result: SchemeResult,
+    signals: Mapping[str, Any],
+    run: int = 0,
+    title: str | None = None,
+    path: str | PathLike | None = None,
+    window: tuple[float, float] | None = None,
+) -> Figure:
     """Signals of one run diagnosed by the structured scheme.
 
     Parameters
@@ -75,8 +80,7 @@ def fig_structured(record: SimRecord, result: SchemeResult, signals: Mapping[str
     axes[3].set_ylabel("controller\nresidual [σ]")
     ax = axes[4]
     for key, lab in (("g_plant", "plant"), ("g_kp_plus", "Kp+"), ("g_kp_minus", "Kp−")):
-        ax.plot(tt, np.minimum(signals[key][run, sl], 5 * signals["threshold"]), lw=0.7,
-                label=lab)
+        ax.plot(tt, np.minimum(signals[key][run, sl], 5 * signals["threshold"]), lw=0.7, label=lab)
     ax.axhline(signals["threshold"], color="k", ls="--", lw=0.8, label="threshold")
     ax.set_ylabel("CUSUM")
     ax.legend(loc="upper left", fontsize=7, ncol=4)
@@ -84,8 +88,14 @@ def fig_structured(record: SimRecord, result: SchemeResult, signals: Mapping[str
     axes[5].set_ylabel("Δγ*")
     ax = axes[6]
     fi = result.fi[run, sl]
-    ax.step(tt, result.fd[run, sl].astype(float) * 3.2, where="post", lw=0.8, color="k",
-            label="fd (×3.2)")
+    ax.step(
+        tt,
+        result.fd[run, sl].astype(float) * 3.2,
+        where="post",
+        lw=0.8,
+        color="k",
+        label="fd (×3.2)",
+    )
     shown = np.where(fi == UNKNOWN, 3.0, fi)
     ax.step(tt, shown, where="post", lw=1.0, color="tab:red", label="fi (3 = unknown)")
     fault = record.fault[run, sl]

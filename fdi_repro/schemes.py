@@ -85,8 +85,13 @@ class SchemeResult:
         return tuple(np.asarray(self.fd).shape)
 
 
-def run_paper(record: SimRecord, nominal: NominalModel, imx: InfluenceMatrix,
-              cfg: DiagnosisConfig = DiagnosisConfig(), scheme: str = "paper") -> SchemeResult:
+def run_paper(
+    record: SimRecord,
+    nominal: NominalModel,
+    imx: InfluenceMatrix,
+    cfg: DiagnosisConfig = DiagnosisConfig(),
+    scheme: str = "paper",
+) -> SchemeResult:
     """The paper's scheme (VFF-RLS, window PCA, minimum angle) as a :class:`SchemeResult`.
 
     ``fi`` is the paper's isolation signal; the paper has no "unknown" and no "not yet".
@@ -101,5 +106,13 @@ def run_paper(record: SimRecord, nominal: NominalModel, imx: InfluenceMatrix,
     col = np.clip(np.abs(fi) - 1, 0, imx.p - 1)
     mag = np.take_along_axis(res.fm, col[..., None], axis=-1)[..., 0]
     mag = np.where(fi != 0, mag, np.nan)
-    return SchemeResult(fd=res.fd.copy(), onset=res.onset.copy(), fi=fi, magnitude=mag,
-                        names=tuple(imx.names), Ts=record.Ts, cost_s=cost, scheme=scheme)
+    return SchemeResult(
+        fd=res.fd.copy(),
+        onset=res.onset.copy(),
+        fi=fi,
+        magnitude=mag,
+        names=tuple(imx.names),
+        Ts=record.Ts,
+        cost_s=cost,
+        scheme=scheme,
+    )

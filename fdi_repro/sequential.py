@@ -34,8 +34,14 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import as_finite_array, check_int, check_positive
 from .kernels import cusum_kernel, episodes_kernel
 
-__all__ = ["variance_llr", "signature_llr", "lorden_threshold", "cusum", "alarm_episodes",
-           "cusum_delay"]
+__all__ = [
+    "variance_llr",
+    "signature_llr",
+    "lorden_threshold",
+    "cusum",
+    "alarm_episodes",
+    "cusum_delay",
+]
 
 
 def _as_2d(x: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -65,10 +71,11 @@ def variance_llr(z: ArrayLike, rho: float) -> NDArray[np.float64]:
     return 0.5 * ((1.0 - 1.0 / rho) * z * z - math.log(rho))
 
 
-def signature_llr(eps: ArrayLike, psi: ArrayLike, delta: float, sigma: float,
-                  valid: ArrayLike | None = None
-                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Log-likelihood ratios of ``eps = +-delta psi + N(0, sigma^2)`` against ``eps = N(0, sigma^2)``.
+def signature_llr(
+    eps: ArrayLike, psi: ArrayLike, delta: float, sigma: float, valid: ArrayLike | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Log-likelihood ratios of ``eps = +-delta psi + N(0, sigma^2)`` against
+    ``eps = N(0, sigma^2)``.
 
     ``s_+- = (+-delta psi eps - delta^2 psi^2 / 2) / sigma^2``; 0 where ``valid`` is False.
 
@@ -84,8 +91,8 @@ def signature_llr(eps: ArrayLike, psi: ArrayLike, delta: float, sigma: float,
     sigma = check_positive(sigma, "sigma")
     quad = 0.5 * delta * delta * psi * psi
     lin = delta * psi * eps
-    sp = (lin - quad) / sigma ** 2
-    sm = (-lin - quad) / sigma ** 2
+    sp = (lin - quad) / sigma**2
+    sm = (-lin - quad) / sigma**2
     if valid is not None:
         v = np.asarray(valid)
         if v.shape != eps.shape or v.dtype != bool:
@@ -129,8 +136,9 @@ def cusum(llr: ArrayLike, start: int = 0) -> tuple[NDArray[np.float64], NDArray[
     return cusum_kernel(a, start)
 
 
-def alarm_episodes(stats: ArrayLike, thresholds: ArrayLike
-                   ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int64]]:
+def alarm_episodes(
+    stats: ArrayLike, thresholds: ArrayLike
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int64]]:
     """Alarm episodes of several CUSUM channels (see :func:`fdi_repro.kernels.episodes_kernel`).
 
     Parameters

@@ -29,11 +29,11 @@ __all__ = ["SignalPCADetector", "signal_pca_detector", "lagged_signals"]
 def lagged_signals(record: SimRecord, lags: int) -> np.ndarray:
     """``z(k)`` for every run and sample, shape (N, K, 3 (lags + 1)); zeros before the record."""
     lags = check_int(lags, "lags", minimum=0)
-    sig = np.stack([record.r, record.y, record.u], axis=-1)          # (N, K, 3)
+    sig = np.stack([record.r, record.y, record.u], axis=-1)  # (N, K, 3)
     n, K, _ = sig.shape
     Z = np.zeros((n, K, 3 * (lags + 1)))
     for j in range(lags + 1):
-        Z[:, j:, 3 * j:3 * j + 3] = sig[:, :K - j]
+        Z[:, j:, 3 * j : 3 * j + 3] = sig[:, : K - j]
     return Z
 
 
@@ -69,24 +69,33 @@ class SignalPCADetector:
             raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
         out = np.empty(record.y.shape)
         m = self.pca
-        kernels.signal_t2_series(np.ascontiguousarray(record.r), np.ascontiguousarray(record.y),
-                                 np.ascontiguousarray(record.u), self.lags,
-                                 np.ascontiguousarray(m.mean), 1.0 / m.scale,
-                                 np.ascontiguousarray(m.loadings),
-                                 1.0 / m.eigenvalues[:m.n_components], self.window, self.arm,
-                                 out)
+        kernels.signal_t2_series(
+            np.ascontiguousarray(record.r),
+            np.ascontiguousarray(record.y),
+            np.ascontiguousarray(record.u),
+            self.lags,
+            np.ascontiguousarray(m.mean),
+            1.0 / m.scale,
+            np.ascontiguousarray(m.loadings),
+            1.0 / m.eigenvalues[: m.n_components],
+            self.window,
+            self.arm,
+            out,
+        )
         return out
 
     def detect(self, record: SimRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(cd, fd, onset)``, each (N, K), with the latch of :func:`fdi_repro.detection.alarm_sequence`."""
+        """``(cd, fd, onset)``, each (N, K), with the latch of
+        :func:`fdi_repro.detection.alarm_sequence`."""
         cd = self.statistic(record)
         valid = np.arange(cd.shape[1]) >= self.arm + self.window - 1
         fd, onset = alarm_sequence(cd, self.limit, valid[None, :], self.rearm)
         return cd, fd, onset
 
 
-def signal_pca_detector(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfig(),
-                        lags: int = 2) -> SignalPCADetector:
+def signal_pca_detector(
+    record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfig(), lags: int = 2
+) -> SignalPCADetector:
     """Fit :class:`SignalPCADetector` on the nominal region of a fault-free training record.
 
     Uses ``cfg.training_window`` (40–840 s), ``cfg.variance``, ``cfg.window``, ``cfg.alpha``,
@@ -99,9 +108,10 @@ def signal_pca_detector(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfi
     Ts = record.Ts
     k0 = int(round(cfg.training_window[0] / Ts))
     k1 = min(int(round(cfg.training_window[1] / Ts)), record.y.shape[1])
-    Zr = lagged_signals(record, lags)[:, max(k0, lags):k1]
+    Zr = lagged_signals(record, lags)[:, max(k0, lags) : k1]
     Z = Zr.reshape(-1, 3 * (lags + 1))
     pca = fit_pca(Z, n_components=cfg.n_components, variance=cfg.variance)
     limit = t2_limit_window(pca, Zr[0], cfg.window, cfg.alpha, cfg.gain)
-    return SignalPCADetector(pca=pca, lags=lags, window=cfg.window, limit=limit,
-                             arm=cfg.arm_step(Ts), rearm=cfg.rearm)
+    return SignalPCADetector(
+        pca=pca, lags=lags, window=cfg.window, limit=limit, arm=cfg.arm_step(Ts), rearm=cfg.rearm
+    )

@@ -40,12 +40,18 @@ from scipy.interpolate import CubicSpline
 
 from ._validate import as_finite_array, check_int, check_positive
 from .arx import ARXOrder, fit_arx, regressor_matrix
-from .outputerror import PLANT_ORDER, oe_simulate
 from .kernels import switched_response_kernel, switched_rss_kernel
+from .outputerror import PLANT_ORDER, oe_simulate
 from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
-__all__ = ["tangent_family", "FaultFamily", "learn_family", "switched_response",
-           "fit_switched", "SwitchedFit"]
+__all__ = [
+    "tangent_family",
+    "FaultFamily",
+    "learn_family",
+    "switched_response",
+    "fit_switched",
+    "SwitchedFit",
+]
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,8 +84,8 @@ class FaultFamily:
     first: np.ndarray
     theta_ref: np.ndarray
     validation: float = 0.0
-    _sd: CubicSpline = field(init=False, repr=False)     # delta(gamma), set by __post_init__
-    _sw: CubicSpline = field(init=False, repr=False)     # first(gamma)
+    _sd: CubicSpline = field(init=False, repr=False)  # delta(gamma), set by __post_init__
+    _sw: CubicSpline = field(init=False, repr=False)  # first(gamma)
 
     def __post_init__(self) -> None:
         f = as_finite_array(self.factors, "factors", ndim=1)
@@ -90,8 +96,12 @@ class FaultFamily:
         w = as_finite_array(self.first, "first", ndim=3)
         if d.shape != (f.size, m) or w.shape[0] != f.size or w.shape[2] != m:
             raise ValueError(f"delta and first must have G = {f.size} rows of m = {m} values")
-        for name, v in (("factors", f), ("delta", d), ("first", w),
-                        ("theta_ref", as_finite_array(self.theta_ref, "theta_ref", ndim=1))):
+        for name, v in (
+            ("factors", f),
+            ("delta", d),
+            ("first", w),
+            ("theta_ref", as_finite_array(self.theta_ref, "theta_ref", ndim=1)),
+        ):
             v = v.copy()
             v.setflags(write=False)
             object.__setattr__(self, name, v)
@@ -112,18 +122,20 @@ class FaultFamily:
         g = np.clip(g, lo, hi)
         return self._sd(g), self._sw(g)
 
-    def hypotheses(self, theta0: ArrayLike, gamma: ArrayLike
-                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def hypotheses(
+        self, theta0: ArrayLike, gamma: ArrayLike
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Kernel arrays ``(F, D, W)`` of sizes ``gamma`` around the nominal model ``theta0``."""
         th0 = as_finite_array(theta0, "theta0", ndim=1)
         if th0.shape != (self.order.n_params,):
             raise ValueError(f"theta0 must have {self.order.n_params} parameters")
         D, W = self.at(gamma)
-        F = th0[None, :self.order.na] + D[:, :self.order.na]
+        F = th0[None, : self.order.na] + D[:, : self.order.na]
         return (np.ascontiguousarray(F), np.ascontiguousarray(D), np.ascontiguousarray(W))
 
-    def _hypothesis(self, theta0: NDArray[np.float64], g: float
-                    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def _hypothesis(
+        self, theta0: NDArray[np.float64], g: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """:meth:`hypotheses` of one size inside the grid, without the checks (hot path).
 
         Evaluates the spline pieces directly (``CubicSpline.c``), the same polynomials.
@@ -142,10 +154,16 @@ def _response_scale(r: np.ndarray) -> float:
     return float(np.max(np.abs(r))) if r.size else 0.0
 
 
-def learn_family(loop: LoopConfig = LoopConfig(), parameter: str = "R",
-                 factors: Sequence[float] = tuple(np.round(np.arange(0.3, 1.91, 0.05), 2)),
-                 order: ARXOrder = PLANT_ORDER, duration: float = 300.0, n_switch: int = 12,
-                 seed: int = 4242, horizon: int = 60) -> FaultFamily:
+def learn_family(
+    loop: LoopConfig = LoopConfig(),
+    parameter: str = "R",
+    factors: Sequence[float] = tuple(np.round(np.arange(0.3, 1.91, 0.05), 2)),
+    order: ARXOrder = PLANT_ORDER,
+    duration: float = 300.0,
+    n_switch: int = 12,
+    seed: int = 4242,
+    horizon: int = 60,
+) -> FaultFamily:
     """Learn a :class:`FaultFamily` by noise-free simulation of the loop (dither on).
 
     Parameters
@@ -203,25 +221,40 @@ def learn_family(loop: LoopConfig = LoopConfig(), parameter: str = "R",
     for g in range(G):
         for j in range(1, order.na):
             X = phi[g, np.arange(n_switch), ks[g] + j]
-            first[g, j - 1] = np.linalg.lstsq(X, r0[g, np.arange(n_switch), ks[g] + j],
-                                              rcond=None)[0]
+            first[g, j - 1] = np.linalg.lstsq(X, r0[g, np.arange(n_switch), ks[g] + j], rcond=None)[
+                0
+            ]
     # 3. validation: the family reproduces the learning switches
     err = scale = 0.0
     for g in range(G):
-        Fg = (theta_ref[:order.na] + delta[g, :order.na])[None]
+        Fg = (theta_ref[: order.na] + delta[g, : order.na])[None]
         for i in range(n_switch):
             k0 = int(ks[g, i])
-            resp = switched_response_kernel(np.ascontiguousarray(phi[g, i]), k0, k0 + horizon,
-                                            Fg, delta[g][None], first[g][None])[0]
-            target = r0[g, i, k0:k0 + horizon + 1]
+            resp = switched_response_kernel(
+                np.ascontiguousarray(phi[g, i]),
+                k0,
+                k0 + horizon,
+                Fg,
+                delta[g][None],
+                first[g][None],
+            )[0]
+            target = r0[g, i, k0 : k0 + horizon + 1]
             err = max(err, float(np.max(np.abs(resp - target))))
             scale = max(scale, _response_scale(target))
-    return FaultFamily(parameter=parameter, factors=f, order=order, delta=delta, first=first,
-                       theta_ref=theta_ref, validation=err / scale if scale > 0 else 0.0)
+    return FaultFamily(
+        parameter=parameter,
+        factors=f,
+        order=order,
+        delta=delta,
+        first=first,
+        theta_ref=theta_ref,
+        validation=err / scale if scale > 0 else 0.0,
+    )
 
 
-def _check_record_arrays(r0: ArrayLike, phi: ArrayLike,
-                         order: ARXOrder) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _check_record_arrays(
+    r0: ArrayLike, phi: ArrayLike, order: ARXOrder
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     r0 = np.ascontiguousarray(as_finite_array(r0, "r0", ndim=1))
     phi = np.ascontiguousarray(as_finite_array(phi, "phi", ndim=2))
     if phi.shape != (r0.size, order.n_params):
@@ -229,8 +262,9 @@ def _check_record_arrays(r0: ArrayLike, phi: ArrayLike,
     return r0, phi
 
 
-def switched_response(phi: ArrayLike, t0: int, k_end: int, family: FaultFamily,
-                      theta0: ArrayLike, gamma: ArrayLike) -> NDArray[np.float64]:
+def switched_response(
+    phi: ArrayLike, t0: int, k_end: int, family: FaultFamily, theta0: ArrayLike, gamma: ArrayLike
+) -> NDArray[np.float64]:
     """Noise-free switched response ``Delta(k)``, ``k = t0 .. k_end``, of sizes ``gamma``.
 
     Returns
@@ -277,11 +311,17 @@ class SwitchedFit:
     index: int = 0
 
 
-def fit_switched(r0: ArrayLike, phi: ArrayLike, span: tuple[int, int], t0_candidates: ArrayLike,
-                 family: FaultFamily, theta0: ArrayLike, grid: ArrayLike,
-                 hypotheses: tuple[NDArray[np.float64], NDArray[np.float64],
-                                   NDArray[np.float64]] | None = None,
-                 check: bool = True) -> SwitchedFit:
+def fit_switched(
+    r0: ArrayLike,
+    phi: ArrayLike,
+    span: tuple[int, int],
+    t0_candidates: ArrayLike,
+    family: FaultFamily,
+    theta0: ArrayLike,
+    grid: ArrayLike,
+    hypotheses: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None = None,
+    check: bool = True,
+) -> SwitchedFit:
     """Fit ``(gamma, t0)`` of a :class:`FaultFamily` to the OE residual over ``span``.
 
     The residual sum of squares is evaluated on the ``grid`` of sizes for every candidate
@@ -326,7 +366,7 @@ def fit_switched(r0: ArrayLike, phi: ArrayLike, span: tuple[int, int], t0_candid
         sizes = as_finite_array(grid, "grid", ndim=1)
         if sizes.size < 3 or np.any(np.diff(sizes) <= 0):
             raise ValueError("grid must hold >= 3 strictly increasing sizes")
-    else:   # checked by the caller: contiguous float arrays, which asarray passes through
+    else:  # checked by the caller: contiguous float arrays, which asarray passes through
         res, reg = np.asarray(r0, dtype=float), np.asarray(phi, dtype=float)
         sizes = np.asarray(grid, dtype=float)
         s, k_end = int(span[0]), int(span[1])
@@ -337,21 +377,31 @@ def fit_switched(r0: ArrayLike, phi: ArrayLike, span: tuple[int, int], t0_candid
     g, c = np.unravel_index(int(np.argmin(rss)), rss.shape)
     best_gamma, best = float(sizes[g]), float(rss[g, c])
     if 0 < g < sizes.size - 1:
-        x = sizes[g - 1:g + 2]
-        y = rss[g - 1:g + 2, c]
+        x = sizes[g - 1 : g + 2]
+        y = rss[g - 1 : g + 2, c]
         den = (x[0] - x[1]) * (x[0] - x[2]) * (x[1] - x[2])
         A = (x[2] * (y[1] - y[0]) + x[1] * (y[0] - y[2]) + x[0] * (y[2] - y[1])) / den
-        B = (x[2] ** 2 * (y[0] - y[1]) + x[1] ** 2 * (y[2] - y[0]) + x[0] ** 2 * (y[1] - y[2])) / den
+        B = (
+            x[2] ** 2 * (y[0] - y[1]) + x[1] ** 2 * (y[2] - y[0]) + x[0] ** 2 * (y[1] - y[2])
+        ) / den
         if A > 0:
             v = float(np.clip(-B / (2 * A), x[0], x[2]))
-            Fv, Dv, Wv = (family._hypothesis(np.asarray(theta0, dtype=float), v) if not check
-                          else family.hypotheses(theta0, [v]))
-            rv = float(switched_rss_kernel(res, reg, s, k_end, t0s[c:c + 1], Fv, Dv, Wv)[0, 0])
+            Fv, Dv, Wv = (
+                family._hypothesis(np.asarray(theta0, dtype=float), v)
+                if not check
+                else family.hypotheses(theta0, [v])
+            )
+            rv = float(switched_rss_kernel(res, reg, s, k_end, t0s[c : c + 1], Fv, Dv, Wv)[0, 0])
             if rv < best:
                 best_gamma, best = v, rv
-    return SwitchedFit(gamma=best_gamma, t0=int(t0s[c]), rss=best,
-                       rss_nominal=float(np.sum(res[s:k_end + 1] ** 2)), n=int(k_end - s + 1),
-                       index=int(g))
+    return SwitchedFit(
+        gamma=best_gamma,
+        t0=int(t0s[c]),
+        rss=best,
+        rss_nominal=float(np.sum(res[s : k_end + 1] ** 2)),
+        n=int(k_end - s + 1),
+        index=int(g),
+    )
 
 
 def tangent_family(family: FaultFamily, h: float = 0.01) -> FaultFamily:

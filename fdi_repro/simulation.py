@@ -158,13 +158,20 @@ class LoopConfig:
     def __post_init__(self) -> None:
         check_plant(self.motor, "motor")
         if not isinstance(self.controller, PIController):
-            raise ValueError(f"controller must be a PIController, got {type(self.controller).__name__}")
+            raise ValueError(
+                f"controller must be a PIController, got {type(self.controller).__name__}"
+            )
         for name in ("Ts", "duration", "sensor_gain", "actuator_gain"):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
         for name in ("dither_var", "noise_var"):
-            object.__setattr__(self, name, check_positive(getattr(self, name), name, allow_zero=True))
-        if isinstance(self.reference, bool) or not isinstance(self.reference, (int, float, np.floating)) \
-                or not np.isfinite(self.reference):
+            object.__setattr__(
+                self, name, check_positive(getattr(self, name), name, allow_zero=True)
+            )
+        if (
+            isinstance(self.reference, bool)
+            or not isinstance(self.reference, (int, float, np.floating))
+            or not np.isfinite(self.reference)
+        ):
             raise ValueError(f"reference must be a finite number, got {self.reference!r}")
         object.__setattr__(self, "reference", float(self.reference))
         object.__setattr__(self, "delay", check_int(self.delay, "delay", minimum=0))
@@ -210,7 +217,7 @@ class LoopConfig:
             return getattr(self, name)
         raise ValueError(f"name must be one of {self.fault_parameters}, got {name!r}")
 
-    def scaled(self, name: str, factor: float) -> "LoopConfig":
+    def scaled(self, name: str, factor: float) -> LoopConfig:
         """Copy with the *nominal* value of parameter ``name`` multiplied by ``factor``."""
         factor = check_positive(factor, "factor")
         if name in self.motor.parameter_names:
@@ -222,12 +229,13 @@ class LoopConfig:
             return replace(self, **change)
         raise ValueError(f"name must be one of {self.fault_parameters}, got {name!r}")
 
-    def with_fault(self, parameter: str, factor: float, time: float,
-                   ramp: float = 0.0) -> "LoopConfig":
+    def with_fault(
+        self, parameter: str, factor: float, time: float, ramp: float = 0.0
+    ) -> LoopConfig:
         """Copy with one more fault in the schedule."""
         return replace(self, faults=self.faults + (Fault(parameter, factor, time, ramp),))
 
-    def nominal(self) -> "LoopConfig":
+    def nominal(self) -> LoopConfig:
         """Copy with the fault schedule emptied."""
         return replace(self, faults=())
 
@@ -251,7 +259,7 @@ class LoopConfig:
                 out[f.parameter] = out.get(f.parameter, 1.0) * m
         return tuple(sorted(out.items()))
 
-    def at_step(self, k: int) -> "LoopConfig":
+    def at_step(self, k: int) -> LoopConfig:
         """Fault-free configuration whose nominal values are those in force at sample ``k``."""
         cfg = self.nominal()
         for name, m in self.multipliers(k):
@@ -296,11 +304,19 @@ class SimRecord:
     def Ts(self) -> float:
         return self.configs[0].Ts
 
-    def run(self, i: int) -> "SimRecord":
+    def run(self, i: int) -> SimRecord:
         """The single-run record of run ``i`` (arrays keep a leading axis of length 1)."""
         s = slice(i, i + 1)
-        return replace(self, r=self.r[s], y=self.y[s], u=self.u[s], x=self.x[s],
-                       fault=self.fault[s], configs=self.configs[s], seeds=self.seeds[s])
+        return replace(
+            self,
+            r=self.r[s],
+            y=self.y[s],
+            u=self.u[s],
+            x=self.x[s],
+            fault=self.fault[s],
+            configs=self.configs[s],
+            seeds=self.seeds[s],
+        )
 
 
 def steady_state(config: LoopConfig) -> tuple[float, NDArray[np.float64]]:
@@ -315,8 +331,9 @@ def steady_state(config: LoopConfig) -> tuple[float, NDArray[np.float64]]:
     return float(u_ss), x_per_u * u_ss
 
 
-def make_generators(seeds: Seed | Sequence[Seed], n: int | None = None
-                    ) -> list[np.random.Generator]:
+def make_generators(
+    seeds: Seed | Sequence[Seed], n: int | None = None
+) -> list[np.random.Generator]:
     """One ``numpy.random.Generator`` per run from an int, a generator, or a sequence of them."""
     if isinstance(seeds, (int, np.integer, np.random.Generator)):
         seeds = [seeds]
@@ -353,14 +370,22 @@ def _broadcast(configs, seeds) -> tuple[tuple[LoopConfig, ...], list]:
     c0 = cfgs[0]
     nx = _n_states(c0.motor)
     for c in cfgs[1:]:
-        same = (c.Ts == c0.Ts and c.n_samples == c0.n_samples and c.delay == c0.delay
-                and c.initial == c0.initial and c.controller.antiwindup == c0.controller.antiwindup
-                and c.controller.u_min == c0.controller.u_min and c.controller.u_max == c0.controller.u_max
-                and (c.motor is c0.motor or _n_states(c.motor) == nx))
+        same = (
+            c.Ts == c0.Ts
+            and c.n_samples == c0.n_samples
+            and c.delay == c0.delay
+            and c.initial == c0.initial
+            and c.controller.antiwindup == c0.controller.antiwindup
+            and c.controller.u_min == c0.controller.u_min
+            and c.controller.u_max == c0.controller.u_max
+            and (c.motor is c0.motor or _n_states(c.motor) == nx)
+        )
         if not same:
-            raise ValueError("config: batched runs must share Ts, duration, delay, initial, the "
-                             "number of plant states and the controller's saturation and "
-                             "anti-windup scheme")
+            raise ValueError(
+                "config: batched runs must share Ts, duration, delay, initial, the "
+                "number of plant states and the controller's saturation and "
+                "anti-windup scheme"
+            )
     return cfgs, sds
 
 
@@ -373,8 +398,15 @@ def _segment(cfg: LoopConfig) -> tuple:
     Ad, Bd = plant_zoh(cfg.motor, cfg.Ts)
     C = np.asarray(cfg.motor.state_space()[2], dtype=float)
     c = cfg.controller
-    return (Ad, Bd * cfg.actuator_gain, C, cfg.sensor_gain, c.Kp, c.Kp * cfg.Ts / c.Ti,
-            cfg.Ts / c.tracking_time)
+    return (
+        Ad,
+        Bd * cfg.actuator_gain,
+        C,
+        cfg.sensor_gain,
+        c.Kp,
+        c.Kp * cfg.Ts / c.Ti,
+        cfg.Ts / c.tracking_time,
+    )
 
 
 def _plan(cfg: LoopConfig) -> tuple:
@@ -398,8 +430,11 @@ def _run_plan(cfg: LoopConfig) -> tuple:
         return _plan(cfg)
 
 
-def simulate(config: LoopConfig | Sequence[LoopConfig], seeds: Seed | Sequence[Seed],
-             law: RelayLaw | None = None) -> SimRecord:
+def simulate(
+    config: LoopConfig | Sequence[LoopConfig],
+    seeds: Seed | Sequence[Seed],
+    law: RelayLaw | None = None,
+) -> SimRecord:
     """Simulate the closed loop of Fig. 1 for a batch of runs (compiled kernel).
 
     Parameters
@@ -428,8 +463,9 @@ def simulate(config: LoopConfig | Sequence[LoopConfig], seeds: Seed | Sequence[S
     (2, 180)
     """
     if law is not None and not isinstance(law, RelayLaw):
-        raise ValueError(f"law must be None (the configured PI) or a RelayLaw, got "
-                         f"{type(law).__name__}")
+        raise ValueError(
+            f"law must be None (the configured PI) or a RelayLaw, got {type(law).__name__}"
+        )
     cfgs, sds = _broadcast(config, seeds)
     gens = make_generators(sds)
     n, c0 = len(cfgs), cfgs[0]
@@ -439,8 +475,9 @@ def simulate(config: LoopConfig | Sequence[LoopConfig], seeds: Seed | Sequence[S
     r = np.empty((n, K))
     v = np.empty((n, K))
     for j, (c, g) in enumerate(zip(cfgs, gens)):
-        kernels.draw_noise(g, c.reference, math.sqrt(c.dither_var), math.sqrt(c.noise_var),
-                           r[j], v[j])
+        kernels.draw_noise(
+            g, c.reference, math.sqrt(c.dither_var), math.sqrt(c.noise_var), r[j], v[j]
+        )
 
     # piecewise-constant coefficients per run: a segment from 0 and from every change step
     plans = [_run_plan(c) for c in cfgs]
@@ -450,7 +487,7 @@ def simulate(config: LoopConfig | Sequence[LoopConfig], seeds: Seed | Sequence[S
     Ad = np.zeros((n, S, nx, nx))
     Bd = np.zeros((n, S, nx))
     C = np.zeros((n, S, nx))
-    coef = np.zeros((4, n, S))                       # Ks, Kp, ki, kt
+    coef = np.zeros((4, n, S))  # Ks, Kp, ki, kt
     x0 = np.zeros((n, nx))
     u0 = np.zeros(n)
     fault = np.zeros((n, K), dtype=np.int8)
@@ -462,13 +499,15 @@ def simulate(config: LoopConfig | Sequence[LoopConfig], seeds: Seed | Sequence[S
         if steady is not None:
             u_ss, x_ss = steady
             if not (ctrl.u_min <= u_ss <= ctrl.u_max):
-                raise ValueError(f"reference {c.reference} needs u_ss = {u_ss:.3f}, outside the "
-                                 f"actuator range [{ctrl.u_min}, {ctrl.u_max}]")
+                raise ValueError(
+                    f"reference {c.reference} needs u_ss = {u_ss:.3f}, outside the "
+                    f"actuator range [{ctrl.u_min}, {ctrl.u_max}]"
+                )
             x0[j] = x_ss
             u0[j] = u_ss
         if c.faults:
             first = min(c.faults, key=c.fault_step)
-            fault[j, min(c.fault_step(first), K):] = first.sign
+            fault[j, min(c.fault_step(first), K) :] = first.sign
     if law is None:
         code, h, eps = ANTIWINDUP_SCHEMES.index(ctrl.antiwindup), 0.0, 0.0
     else:
@@ -478,10 +517,30 @@ def simulate(config: LoopConfig | Sequence[LoopConfig], seeds: Seed | Sequence[S
     y_out = np.empty((n, K))
     u_out = np.empty((n, K))
     x_out = np.empty((n, K, nx))
-    kernels.simulate_loop(r, v, x0, u0, seg_k, Ad, Bd, C, coef[0], coef[1], coef[2], coef[3],
-                          code, float(ctrl.u_min), float(ctrl.u_max), float(h), float(eps),
-                          d, y_out, u_out, x_out)
+    kernels.simulate_loop(
+        r,
+        v,
+        x0,
+        u0,
+        seg_k,
+        Ad,
+        Bd,
+        C,
+        coef[0],
+        coef[1],
+        coef[2],
+        coef[3],
+        code,
+        float(ctrl.u_min),
+        float(ctrl.u_max),
+        float(h),
+        float(eps),
+        d,
+        y_out,
+        u_out,
+        x_out,
+    )
     t = np.arange(K) * c0.Ts
-    return SimRecord(t=t, r=r, y=y_out, u=u_out, x=x_out, fault=fault, configs=cfgs,
-                     seeds=tuple(sds))
-
+    return SimRecord(
+        t=t, r=r, y=y_out, u=u_out, x=x_out, fault=fault, configs=cfgs, seeds=tuple(sds)
+    )

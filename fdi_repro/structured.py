@@ -72,9 +72,17 @@ from .sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, 
 from .signatures import FaultFamily, fit_switched, learn_family, tangent_family
 from .simulation import LoopConfig, SimRecord
 
-__all__ = ["ABLATIONS", "ablation_models", "StructuredConfig", "StructuredModel",
-           "fit_structured", "run_structured", "structured_signals", "ISOLATION_MODES",
-           "IsolationMode"]
+__all__ = [
+    "ABLATIONS",
+    "ablation_models",
+    "StructuredConfig",
+    "StructuredModel",
+    "fit_structured",
+    "run_structured",
+    "structured_signals",
+    "ISOLATION_MODES",
+    "IsolationMode",
+]
 
 #: ``"switched"``: switched-template fit with the goodness-of-fit test (the scheme);
 #: ``"nearest"``: the same fit, the sign of ``gamma - 1`` named whatever the fit quality (no
@@ -148,8 +156,9 @@ class StructuredConfig:
         check_positive(self.tolerance, "tolerance", allow_zero=True)
         check_positive(self.grid_step, "grid_step")
         check_int(self.t0_search, "t0_search", minimum=0)
-        object.__setattr__(self, "channels", check_choices(self.channels, "channels",
-                                                           _CHANNELS, "channel"))
+        object.__setattr__(
+            self, "channels", check_choices(self.channels, "channels", _CHANNELS, "channel")
+        )
         if self.isolation not in ISOLATION_MODES:
             raise ValueError(f"isolation must be one of {ISOLATION_MODES}, got {self.isolation!r}")
         check_positive(self.sigma_floor, "sigma_floor")
@@ -186,7 +195,8 @@ class StructuredModel:
     Ts: float = 1.0 / 3.0
     grid: np.ndarray = field(init=False, repr=False)
     hypotheses: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] = field(
-        init=False, repr=False)
+        init=False, repr=False
+    )
 
     def __post_init__(self) -> None:
         if not isinstance(self.oe, OEModel):
@@ -207,7 +217,7 @@ class StructuredModel:
 
     @property
     def decision_delay(self) -> int:
-        """Samples from the onset to the first isolation decision (see :class:`StructuredConfig`)."""
+        """Samples from the onset to the first isolation decision (:class:`StructuredConfig`)."""
         if self.config.decision_delay is not None:
             return self.config.decision_delay
         na = self.oe.order.na
@@ -215,9 +225,12 @@ class StructuredModel:
         return max(1, int(np.ceil(-1.0 / np.log(rad))))
 
 
-def fit_structured(training: SimRecord, loop: LoopConfig = LoopConfig(),
-                   config: StructuredConfig = StructuredConfig(),
-                   family: FaultFamily | None = None) -> StructuredModel:
+def fit_structured(
+    training: SimRecord,
+    loop: LoopConfig = LoopConfig(),
+    config: StructuredConfig = StructuredConfig(),
+    family: FaultFamily | None = None,
+) -> StructuredModel:
     """Fit the structured scheme: nominal OE model and PI law from a fault-free training record,
     and the switched ``R`` signatures by simulation of ``loop``.
 
@@ -237,8 +250,9 @@ def fit_structured(training: SimRecord, loop: LoopConfig = LoopConfig(),
         raise ValueError("training must be fault-free")
     oe = fit_oe(training.y, training.u)
     c = loop.controller
-    ctrl = fit_controller(training.r, training.y, training.u, c.u_min, c.u_max,
-                          sigma_floor=config.sigma_floor)
+    ctrl = fit_controller(
+        training.r, training.y, training.u, c.u_min, c.u_max, sigma_floor=config.sigma_floor
+    )
     fam = learn_family(loop, "R") if family is None else family
     return StructuredModel(oe=oe, controller=ctrl, family=fam, config=config, Ts=training.Ts)
 
@@ -260,42 +274,62 @@ def _plant_decision(model: StructuredModel, r0, phi, span, t0s, sel=slice(None))
     whose best point is at the edge of its window is redone on the full grid.
     """
     grid = model.grid[sel]
-    fit = fit_switched(r0, phi, span, t0s, model.family, model.oe.theta, grid,
-                       hypotheses=tuple(h[sel] for h in model.hypotheses), check=False)
+    fit = fit_switched(
+        r0,
+        phi,
+        span,
+        t0s,
+        model.family,
+        model.oe.theta,
+        grid,
+        hypotheses=tuple(h[sel] for h in model.hypotheses),
+        check=False,
+    )
     base = sel.start or 0
     if grid.size < model.grid.size and fit.index in (0, grid.size - 1):
-        fit = fit_switched(r0, phi, span, t0s, model.family, model.oe.theta, model.grid,
-                           hypotheses=model.hypotheses, check=False)
+        fit = fit_switched(
+            r0,
+            phi,
+            span,
+            t0s,
+            model.family,
+            model.oe.theta,
+            model.grid,
+            hypotheses=model.hypotheses,
+            check=False,
+        )
         base = 0
     index = base + fit.index
-    s2 = model.oe.sigma ** 2
+    s2 = model.oe.sigma**2
     sign = 1 if fit.gamma > 1 else -1
     if model.config.isolation == "nearest":
         return sign, fit, index
-    if fit.rss / s2 > _gof_limit(fit.n, model.config.alpha, model.config.tolerance,
-                                 fit.rss_nominal / s2):
+    if fit.rss / s2 > _gof_limit(
+        fit.n, model.config.alpha, model.config.tolerance, fit.rss_nominal / s2
+    ):
         return UNKNOWN, fit, index
     # name R only once the R hypothesis beats "no fault" by the detection's own evidence level
     llr = (fit.rss_nominal - fit.rss) / (2.0 * s2)
     return (sign if llr >= model.config.threshold else 0), fit, index
 
 
-def _controller_decision(model: StructuredModel, eps, psi, valid, e_ctrl, t_c: int, k_on: int,
-                         c: int):
+def _controller_decision(
+    model: StructuredModel, eps, psi, valid, e_ctrl, t_c: int, k_on: int, c: int
+):
     """Fit ``Delta Kp`` with the switch sample in ``[t_c + 1 - t0_search, k_on]`` (best of them).
 
     At the switch sample the integral term still carries the old gain, so its signature is
     ``Kp e(t)`` instead of ``psi(t)``; from the next sample on it is ``psi``.
     """
     cfg = model.config
-    s2 = model.controller.sigma ** 2
+    s2 = model.controller.sigma**2
     best = None
     for t in range(max(t_c + 1 - cfg.t0_search, 1), max(k_on, t_c + 1) + 1):
         lo = min(t, t_c + 1)
         sl = slice(lo, c + 1)
         v = valid[sl]
         sig = psi[sl].copy()
-        sig[:t - lo] = 0.0
+        sig[: t - lo] = 0.0
         sig[t - lo] = model.controller.Kp * e_ctrl[t]
         e, p = eps[sl][v], sig[v]
         spp = float(p @ p)
@@ -323,7 +357,7 @@ def _isolate_block(model, onset, fd, crossed, last0, r0, phi, eps, psi, valid, e
     w = cfg.t0_search
     for i, k_on in zip(*np.nonzero(onset)):
         after = np.flatnonzero(~fd[i, k_on:])
-        end = k_on + (int(after[0]) if after.size else K - k_on)   # first sample off
+        end = k_on + (int(after[0]) if after.size else K - k_on)  # first sample off
         c = k_on + nd
         fit_state = None
         code = 0
@@ -357,8 +391,9 @@ def _isolate_block(model, onset, fd, crossed, last0, r0, phi, eps, psi, valid, e
             elif ctrl:
                 src = 1 if mask & 2 else 2
                 t_c = int(last0[src][i, k_on])
-                code, m = _controller_decision(model, eps[i], psi[i], valid[i], e_ctrl[i], t_c,
-                                               k_on, c)
+                code, m = _controller_decision(
+                    model, eps[i], psi[i], valid[i], e_ctrl[i], t_c, k_on, c
+                )
             if code == UNKNOWN:
                 fi[i, c:end] = UNKNOWN
                 break
@@ -376,19 +411,23 @@ def _check_run(record, model) -> int:
         raise ValueError(f"record.Ts = {record.Ts} differs from the model's Ts = {model.Ts}")
     arm = int(round(model.config.arm / record.Ts))
     if arm >= record.y.shape[1]:
-        raise ValueError(f"record is too short: {record.y.shape[1]} samples, monitoring starts "
-                         f"at {arm}")
+        raise ValueError(
+            f"record is too short: {record.y.shape[1]} samples, monitoring starts at {arm}"
+        )
     return arm
 
 
-def _channels(r: np.ndarray, y: np.ndarray, u: np.ndarray, model: StructuredModel,
-              arm: int) -> dict[str, np.ndarray]:
+def _channels(
+    r: np.ndarray, y: np.ndarray, u: np.ndarray, model: StructuredModel, arm: int
+) -> dict[str, np.ndarray]:
     """Residuals and CUSUM statistics of one block of runs (arrays (n, K))."""
     cfg = model.config
     n, K = y.shape
     r0, yhat = model.oe.residual(y, u)
-    out: dict[str, np.ndarray] = {"r0": r0,
-                                  "phi": np.ascontiguousarray(model.oe.regressors(yhat, u))}
+    out: dict[str, np.ndarray] = {
+        "r0": r0,
+        "phi": np.ascontiguousarray(model.oe.regressors(yhat, u)),
+    }
     zero = np.zeros((n, K))
     if "plant" in cfg.channels:
         out["gp"], out["lp"] = cusum(variance_llr(r0 / model.oe.sigma, cfg.rho), start=arm)
@@ -396,8 +435,9 @@ def _channels(r: np.ndarray, y: np.ndarray, u: np.ndarray, model: StructuredMode
         out["gp"], out["lp"] = zero, np.tile(np.arange(K), (n, 1))
     out["eps"], out["psi"], out["valid"] = controller_residual(r, y, u, model.controller)
     if "controller" in cfg.channels:
-        sp, sm = signature_llr(out["eps"], out["psi"], cfg.delta_kp, model.controller.sigma,
-                               out["valid"])
+        sp, sm = signature_llr(
+            out["eps"], out["psi"], cfg.delta_kp, model.controller.sigma, out["valid"]
+        )
         out["gc1"], out["lc1"] = cusum(sp, start=arm)
         out["gc2"], out["lc2"] = cusum(sm, start=arm)
     else:
@@ -418,13 +458,19 @@ def structured_signals(record: SimRecord, model: StructuredModel) -> dict[str, A
     """
     arm = _check_run(record, model)
     c = _channels(record.r, record.y, record.u, model, arm)
-    return {"r0": c["r0"] / model.oe.sigma, "eps_c": c["eps"] / model.controller.sigma,
-            "g_plant": c["gp"], "g_kp_plus": c["gc1"], "g_kp_minus": c["gc2"],
-            "threshold": model.config.threshold}
+    return {
+        "r0": c["r0"] / model.oe.sigma,
+        "eps_c": c["eps"] / model.controller.sigma,
+        "g_plant": c["gp"],
+        "g_kp_plus": c["gc1"],
+        "g_kp_minus": c["gc2"],
+        "threshold": model.config.threshold,
+    }
 
 
-def run_structured(record: SimRecord, model: StructuredModel,
-                   scheme: str = "structured") -> SchemeResult:
+def run_structured(
+    record: SimRecord, model: StructuredModel, scheme: str = "structured"
+) -> SchemeResult:
     """Run the structured scheme on-line over simulated records (batched over runs).
 
     Parameters
@@ -451,15 +497,34 @@ def run_structured(record: SimRecord, model: StructuredModel,
     for a in range(0, N, _BLOCK):
         sl = slice(a, a + _BLOCK)
         c = _channels(record.r[sl], record.y[sl], record.u[sl], model, arm)
-        f, o, crossed = alarm_episodes(np.stack([c["gp"], c["gc1"], c["gc2"]], axis=-1),
-                                       [h, h, h])
+        f, o, crossed = alarm_episodes(np.stack([c["gp"], c["gc1"], c["gc2"]], axis=-1), [h, h, h])
         fd[sl], onset[sl] = f, o
-        _isolate_block(model, o, f, crossed, (c["lp"], c["lc1"], c["lc2"]), c["r0"], c["phi"],
-                       c["eps"], c["psi"], c["valid"], record.r[sl] - record.y[sl], fi[sl],
-                       mag[sl])
+        _isolate_block(
+            model,
+            o,
+            f,
+            crossed,
+            (c["lp"], c["lc1"], c["lc2"]),
+            c["r0"],
+            c["phi"],
+            c["eps"],
+            c["psi"],
+            c["valid"],
+            record.r[sl] - record.y[sl],
+            fi[sl],
+            mag[sl],
+        )
     cost = time.perf_counter() - t_start
-    return SchemeResult(fd=fd, onset=onset, fi=fi, magnitude=mag, names=model.names,
-                        Ts=record.Ts, cost_s=cost, scheme=scheme)
+    return SchemeResult(
+        fd=fd,
+        onset=onset,
+        fi=fi,
+        magnitude=mag,
+        names=model.names,
+        Ts=record.Ts,
+        cost_s=cost,
+        scheme=scheme,
+    )
 
 
 #: The ablations of the structured scheme: name -> what is taken away.
@@ -469,7 +534,7 @@ ABLATIONS = {
     "structured-nearest": "the fitted template named whatever the fit (no 'unknown')",
     "structured-naive-start": "switched template without the learned first step",
     "structured-linear-template": "one derivative at the nominal point instead of the "
-                                  "multi-size family",
+    "multi-size family",
     "structured-no-wait": "first decision one sample after the onset",
     "structured-no-tolerance": "goodness of fit without the model tolerance",
 }
@@ -484,8 +549,9 @@ def ablation_models(base: StructuredModel) -> dict[str, StructuredModel]:
         "structured-no-controller": replace(base, config=replace(cfg, channels=("plant",))),
         "structured-no-plant": replace(base, config=replace(cfg, channels=("controller",))),
         "structured-nearest": replace(base, config=replace(cfg, isolation="nearest")),
-        "structured-naive-start": replace(base, family=replace(
-            fam, first=fam.delta[:, None, :].copy())),
+        "structured-naive-start": replace(
+            base, family=replace(fam, first=fam.delta[:, None, :].copy())
+        ),
         "structured-linear-template": replace(base, family=tangent_family(fam)),
         "structured-no-wait": replace(base, config=replace(cfg, decision_delay=1)),
         "structured-no-tolerance": replace(base, config=replace(cfg, tolerance=0.0)),

@@ -66,10 +66,15 @@ class RelayResult:
     u: np.ndarray
 
 
-def relay_autotune(config: LoopConfig = LoopConfig(), h: float = 0.1, eps: float | None = None,
-                   duration: float = 300.0, n_cycles: int = 5,
-                   rule: str = "modified-ziegler-nichols",
-                   seed: int = 0) -> RelayResult:
+def relay_autotune(
+    config: LoopConfig = LoopConfig(),
+    h: float = 0.1,
+    eps: float | None = None,
+    duration: float = 300.0,
+    n_cycles: int = 5,
+    rule: str = "modified-ziegler-nichols",
+    seed: int = 0,
+) -> RelayResult:
     """Run a relay experiment on the simulated loop and derive a PI.
 
     Parameters
@@ -95,23 +100,37 @@ def relay_autotune(config: LoopConfig = LoopConfig(), h: float = 0.1, eps: float
     """
     rule = RULE_ALIASES.get(rule, rule)
     if rule not in ZN_RULES:
-        raise ValueError(f"rule must be one of {tuple(ZN_RULES) + tuple(RULE_ALIASES)}, "
-                         f"got {rule!r}")
+        raise ValueError(
+            f"rule must be one of {tuple(ZN_RULES) + tuple(RULE_ALIASES)}, got {rule!r}"
+        )
     h = check_positive(h, "h")
     n_cycles = check_int(n_cycles, "n_cycles", minimum=1)
     cfg = replace(config.nominal(), dither_var=0.0, duration=check_positive(duration, "duration"))
-    eps = 5.0 * np.sqrt(cfg.noise_var) if eps is None else check_positive(eps, "eps", allow_zero=True)
+    eps = (
+        5.0 * np.sqrt(cfg.noise_var) if eps is None else check_positive(eps, "eps", allow_zero=True)
+    )
     ctrl = cfg.controller
     rec = simulate(cfg, [seed], law=RelayLaw(h, eps, ctrl.u_min, ctrl.u_max))
     y, u, t = rec.y[0], rec.u[0], rec.t
-    ups = np.flatnonzero((u[1:] > u[:-1]))  # relay switches to the upper level
+    ups = np.flatnonzero(u[1:] > u[:-1])  # relay switches to the upper level
     if len(ups) < n_cycles + 2:
-        raise ValueError(f"duration: only {len(ups)} relay cycles in {duration} s; need {n_cycles + 2}")
-    last = ups[-(n_cycles + 1):]
+        raise ValueError(
+            f"duration: only {len(ups)} relay cycles in {duration} s; need {n_cycles + 2}"
+        )
+    last = ups[-(n_cycles + 1) :]
     Tu = float(np.mean(np.diff(last)) * cfg.Ts)
-    seg = y[last[0]: last[-1] + 1]
+    seg = y[last[0] : last[-1] + 1]
     a = float((seg.max() - seg.min()) / 2.0)
     Ku = 4.0 * h / (np.pi * a)
     kr, tr = ZN_RULES[rule]
-    return RelayResult(Ku=float(Ku), Tu=Tu, amplitude=a, Kp=float(kr * Ku), Ti=float(tr * Tu),
-                       rule=rule, t=t, y=y, u=u)
+    return RelayResult(
+        Ku=float(Ku),
+        Tu=Tu,
+        amplitude=a,
+        Kp=float(kr * Ku),
+        Ti=float(tr * Tu),
+        rule=rule,
+        t=t,
+        y=y,
+        u=u,
+    )

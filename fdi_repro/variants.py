@@ -45,8 +45,18 @@ from typing import Literal, get_args
 from ._validate import check_choices
 from .diagnosis import THRESHOLDS, ThresholdMode
 
-__all__ = ["Variant", "VARIANTS", "DEFAULT_VARIANTS", "check_variants", "ESTIMATORS",
-           "INFLUENCES", "ARMINGS", "Estimator", "Arming", "InfluenceKind"]
+__all__ = [
+    "Variant",
+    "VARIANTS",
+    "DEFAULT_VARIANTS",
+    "check_variants",
+    "ESTIMATORS",
+    "INFLUENCES",
+    "ARMINGS",
+    "Estimator",
+    "Arming",
+    "InfluenceKind",
+]
 
 #: On-line estimators a variant may use.
 Estimator = Literal["vff", "constant", "signals", "structured"]
@@ -110,13 +120,16 @@ class Variant:
         if self.threshold not in THRESHOLDS:
             raise ValueError(f"threshold must be one of {THRESHOLDS}, got {self.threshold!r}")
         if self.influence is not None and self.influence not in INFLUENCES:
-            raise ValueError(f"influence must be one of {INFLUENCES} or None, got "
-                             f"{self.influence!r}")
+            raise ValueError(
+                f"influence must be one of {INFLUENCES} or None, got {self.influence!r}"
+            )
         if self.rule not in ("angle", "projection"):
             raise ValueError(f"rule must be 'angle' or 'projection', got {self.rule!r}")
         if self.estimator in ("signals", "structured") and self.influence is not None:
-            raise ValueError(f"influence: the {self.estimator} estimator has no influence "
-                             "matrix (use influence=None)")
+            raise ValueError(
+                f"influence: the {self.estimator} estimator has no influence "
+                "matrix (use influence=None)"
+            )
         if self.arming not in ARMINGS:
             raise ValueError(f"arming must be one of {ARMINGS}, got {self.arming!r}")
 
@@ -145,27 +158,50 @@ class Variant:
 
 
 #: The registry, in the order of the tables.
-VARIANTS = {v.name: v for v in (
-    Variant("paper", "paper: VFF-RLS, T2 limit 35.76, minimum angle, central influence vectors"),
-    Variant("projection", "isolation by the largest projection, eq. (14)", rule="projection"),
-    Variant("secant", "secant influence vectors (x1.5 chord)", influence="secant"),
-    Variant("limit-mean", "T2 limit for the mean of L independent observations",
-            threshold="mean"),
-    Variant("limit-window", "T2 limit of the window mean, autocorrelation of the estimates",
-            threshold="window"),
-    Variant("limit-chi2", "T2 limit chi2_alpha(a)", threshold="chi2"),
-    Variant("no-feedback", "VFF start-up and nominal law, detection not fed back to the RLS",
-            feedback=False),
-    Variant("constant-forgetting", "constant lambda = 1 - Ts/120 s", estimator="constant"),
-    Variant("t2+q", "alarm on T2 or Q (SPE, window-mean limit)", q=True),
-    Variant("signal-pca", "PCA on lagged [r, y, u] (detection only)", estimator="signals",
-            influence=None),
-    Variant("settled-arming", "paper, each run armed when its estimator has settled",
-            arming="settled"),
-    Variant("structured", "output-error and controller residuals, CUSUM, learned R "
-            "signatures, 'unknown' (a diagnosis that isolates)", estimator="structured",
-            influence=None),
-)}
+VARIANTS = {
+    v.name: v
+    for v in (
+        Variant(
+            "paper", "paper: VFF-RLS, T2 limit 35.76, minimum angle, central influence vectors"
+        ),
+        Variant("projection", "isolation by the largest projection, eq. (14)", rule="projection"),
+        Variant("secant", "secant influence vectors (x1.5 chord)", influence="secant"),
+        Variant(
+            "limit-mean", "T2 limit for the mean of L independent observations", threshold="mean"
+        ),
+        Variant(
+            "limit-window",
+            "T2 limit of the window mean, autocorrelation of the estimates",
+            threshold="window",
+        ),
+        Variant("limit-chi2", "T2 limit chi2_alpha(a)", threshold="chi2"),
+        Variant(
+            "no-feedback",
+            "VFF start-up and nominal law, detection not fed back to the RLS",
+            feedback=False,
+        ),
+        Variant("constant-forgetting", "constant lambda = 1 - Ts/120 s", estimator="constant"),
+        Variant("t2+q", "alarm on T2 or Q (SPE, window-mean limit)", q=True),
+        Variant(
+            "signal-pca",
+            "PCA on lagged [r, y, u] (detection only)",
+            estimator="signals",
+            influence=None,
+        ),
+        Variant(
+            "settled-arming",
+            "paper, each run armed when its estimator has settled",
+            arming="settled",
+        ),
+        Variant(
+            "structured",
+            "output-error and controller residuals, CUSUM, learned R "
+            "signatures, 'unknown' (a diagnosis that isolates)",
+            estimator="structured",
+            influence=None,
+        ),
+    )
+}
 DEFAULT_VARIANTS = tuple(VARIANTS)
 
 
@@ -175,10 +211,15 @@ def check_variants(variants: Iterable[str | Variant] | str | Variant) -> tuple[V
     if isinstance(variants, (str, Variant)):
         variants = [variants]
     items = list(variants)
-    names = check_choices([v.name if isinstance(v, Variant) else v for v in items], "variants",
-                          tuple(VARIANTS) + tuple(v.name for v in items
-                                                  if isinstance(v, Variant)), "variant")
-    objs = {(v.name if isinstance(v, Variant) else v): (v if isinstance(v, Variant)
-                                                         else VARIANTS[v]) for v in items}
+    names = check_choices(
+        [v.name if isinstance(v, Variant) else v for v in items],
+        "variants",
+        tuple(VARIANTS) + tuple(v.name for v in items if isinstance(v, Variant)),
+        "variant",
+    )
+    objs = {
+        (v.name if isinstance(v, Variant) else v): (v if isinstance(v, Variant) else VARIANTS[v])
+        for v in items
+    }
     order = [n for n in VARIANTS if n in names] + [n for n in names if n not in VARIANTS]
     return tuple(objs[n] for n in order)

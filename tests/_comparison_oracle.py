@@ -41,8 +41,12 @@ def _variance(row, data):
 
 def _f_value(row, data):
     # which (alpha, df2) of a printed F(2, df2) table read 12.97 to two decimals
-    hits = [(al, d2) for al in _TABLE_ALPHAS for d2 in range(2, 101)
-            if abs(stats.f.ppf(1 - al, 2, d2) - data["paper"]["F"]) <= 0.01]
+    hits = [
+        (al, d2)
+        for al in _TABLE_ALPHAS
+        for d2 in range(2, 101)
+        if abs(stats.f.ppf(1 - al, 2, d2) - data["paper"]["F"]) <= 0.01
+    ]
     n, a = data["paper"]["window"], data["paper"]["n_components"]
     return _three(any(d2 == n - a for _, d2 in hits), bool(hits))
 
@@ -70,6 +74,7 @@ def _delay(name):
         if ours is None:
             return "not reproduced"
         return _three(abs(ours - paper) <= max(2.0, 0.3 * paper), True)
+
     return rule
 
 
@@ -78,10 +83,14 @@ def _isolation(name):
         s, p = data[name], data["paper"][name]
         first = s["isolation_after_detection_s"]
         most = (s["correct_fraction"] or 0.0) >= 0.5
-        at_end = (s["isolated_parameter"] == p["isolated_parameter"]
-                  and s["isolated_sign"] == p["isolated_sign"])
-        return _three(first is not None and first <= 1.0 and most,
-                      first is not None and (most or at_end))
+        at_end = (
+            s["isolated_parameter"] == p["isolated_parameter"]
+            and s["isolated_sign"] == p["isolated_sign"]
+        )
+        return _three(
+            first is not None and first <= 1.0 and most, first is not None and (most or at_end)
+        )
+
     return rule
 
 
@@ -92,6 +101,7 @@ def _angle(name):
             return "not reproduced"
         dev = abs(ang - data["paper"][name]["final_angle_deg"])
         return _three(dev <= 15.0, dev <= 45.0)
+
     return rule
 
 
@@ -100,8 +110,11 @@ def _magnitude(name):
         fm, p = data[name]["fault_magnitude"], data["paper"][name]
         if fm is None:
             return "not reproduced"
-        return _three(abs(fm - p["fault_magnitude"]) <= 0.15,
-                      (fm > 0) == (p["true_magnitude"] > 0) and fm != 0)
+        return _three(
+            abs(fm - p["fault_magnitude"]) <= 0.15,
+            (fm > 0) == (p["true_magnitude"] > 0) and fm != 0,
+        )
+
     return rule
 
 
@@ -114,10 +127,12 @@ _RULES = [
     (r"^F1b \(0\.5R\): PI cannot stabilise the loop$", _unstable),
 ]
 for _n in ("F1a", "F1b"):
-    _RULES += [(rf"^{_n}: detection delay$", _delay(_n)),
-               (rf"^{_n}: isolated as R[+-] within 1 s of detection$", _isolation(_n)),
-               (rf"^{_n}: angle to Omega_R tends to$", _angle(_n)),
-               (rf"^{_n}: estimated fault magnitude \(eq\. 12\)$", _magnitude(_n))]
+    _RULES += [
+        (rf"^{_n}: detection delay$", _delay(_n)),
+        (rf"^{_n}: isolated as R[+-] within 1 s of detection$", _isolation(_n)),
+        (rf"^{_n}: angle to Omega_R tends to$", _angle(_n)),
+        (rf"^{_n}: estimated fault magnitude \(eq\. 12\)$", _magnitude(_n)),
+    ]
 
 
 def _seed_views(row: dict, data: dict) -> list[dict]:
@@ -126,12 +141,14 @@ def _seed_views(row: dict, data: dict) -> list[dict]:
     ev = data["evidence"]
     q = row["quantity"]
     if q in ("eigenvalues of the nominal PCA", "variance explained by 2 PCs"):
-        return [data | {"eigenvalues": e, "explained_variance_2pc": v}
-                for e, v in zip(ev["eigenvalues"], ev["explained_variance_2pc"])]
+        return [
+            data | {"eigenvalues": e, "explained_variance_2pc": v}
+            for e, v in zip(ev["eigenvalues"], ev["explained_variance_2pc"])
+        ]
     name = q[:3]
     if name in ("F1a", "F1b"):
         return [data | {name: sm} for sm in ev["runs"][name]]
-    return [data]          # the rows that involve no noise
+    return [data]  # the rows that involve no noise
 
 
 def expected_status(row: dict, data: dict) -> str:

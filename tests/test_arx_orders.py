@@ -7,8 +7,8 @@ ARX(3, 2, 6) influence vectors with an ARX(3, 2, 5) nominal model.
 
 import numpy as np
 import pytest
-
 from _comparison_oracle import expected_status
+
 from fdi_repro.arx import ARXOrder
 from fdi_repro.diagnosis import DiagnosisConfig
 from fdi_repro.experiments import DEFAULT_SEED, run_experiments, setup, summarize
@@ -41,16 +41,22 @@ def test_setup_builds_the_influence_study_with_the_diagnosis_order(order_setup):
     k0 = 180
     y, r = rec.y[0, k0:], rec.r[0, k0:]
     rows = range(order.start, y.size)
-    Phi = np.array([[-y[k - i] for i in range(1, order.na + 1)]
-                    + [r[k - order.nk - j] for j in range(order.nb)] for k in rows])
-    theta_ls = np.linalg.solve(Phi.T @ Phi, Phi.T @ y[order.start:])
-    spread = np.linalg.norm(s.influence.theta_spread) * 4     # 4 seeds pooled vs 1 seed
+    Phi = np.array(
+        [
+            [-y[k - i] for i in range(1, order.na + 1)]
+            + [r[k - order.nk - j] for j in range(order.nb)]
+            for k in rows
+        ]
+    )
+    theta_ls = np.linalg.solve(Phi.T @ Phi, Phi.T @ y[order.start :])
+    spread = np.linalg.norm(s.influence.theta_spread) * 4  # 4 seeds pooled vs 1 seed
     assert np.linalg.norm(theta_ls - s.influence.theta_nom) < spread
     # closed-loop unit static gain A(1) = B(1) holds for every gamma, so each influence vector
     # has sum(a-part) = sum(b-part): the a/b split of the rows is that of this order
     W = s.imx.Omega
-    np.testing.assert_allclose(W[:order.na].sum(0), W[order.na:].sum(0),
-                               atol=2e-3 * np.abs(W).max())
+    np.testing.assert_allclose(
+        W[: order.na].sum(0), W[order.na :].sum(0), atol=2e-3 * np.abs(W).max()
+    )
 
 
 def test_run_experiments_and_summaries_work_for_every_order(order_setup):

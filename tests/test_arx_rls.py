@@ -2,12 +2,10 @@
 
 import numpy as np
 import pytest
+from _match import whole as _msg
 from filterpy.kalman import KalmanFilter
 
-from _match import whole as _msg
-
-from fdi_repro.arx import (ARXOrder, arx_tf, fit_arx, predict_arx, regressor_matrix,
-                           simulate_arx)
+from fdi_repro.arx import ARXOrder, arx_tf, fit_arx, predict_arx, regressor_matrix, simulate_arx
 from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.simulation import LoopConfig, simulate
 
@@ -53,6 +51,7 @@ def test_arx_tf_impulse_matches_simulation():
     order = ARXOrder()
     G = arx_tf(THETA_TRUE, order, 1 / 3)
     import control
+
     pulse = np.r_[1.0, np.zeros(29)]
     resp = control.forced_response(G, T=np.arange(30) / 3, U=pulse)
     imp = simulate_arx(THETA_TRUE, pulse, order)
@@ -117,7 +116,9 @@ def test_vff_rls_equals_filterpy_kalman_at_every_step():
     assert lam[100] == pytest.approx(1 - 1 / 60) and lam[200] == pytest.approx(1 - 1 / 360)
     assert lam[465] == pytest.approx(1 - 1 / 30) and lam[-1] > 1 - 1 / 59
     ref = _filterpy_vff(Phi, rec.y[0], lam, order.start, 100.0)
-    np.testing.assert_allclose(res.theta[0, order.start:], ref[order.start:], rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(
+        res.theta[0, order.start :], ref[order.start :], rtol=1e-7, atol=1e-9
+    )
 
 
 def test_stepwise_equals_whole_record_and_batched_equals_per_run():
@@ -129,7 +130,7 @@ def test_stepwise_equals_whole_record_and_batched_equals_per_run():
     det = np.array([-1, 320, 250])
     batch = rls(Phi, rec.y, start=order.start, detections=det)
     for i in range(3):
-        one = rls(Phi[i], rec.y[i], start=order.start, detections=det[i:i + 1])
+        one = rls(Phi[i], rec.y[i], start=order.start, detections=det[i : i + 1])
         np.testing.assert_array_equal(batch.theta[i], one.theta[0])
     est = RecursiveLeastSquares(5, 3, k0=order.start)
     for k in range(order.start, Phi.shape[1]):
@@ -169,7 +170,7 @@ def test_covariance_stays_symmetric_pd_finite_over_a_million_samples_without_exc
     chunk = 20000
     for c0 in range(0, K, chunk):
         sl = slice(max(c0 - 8, 0), c0 + chunk)
-        Phi = regressor_matrix(y[:, sl], u[:, sl], order)[:, (c0 - sl.start):]
+        Phi = regressor_matrix(y[:, sl], u[:, sl], order)[:, (c0 - sl.start) :]
         for j in range(Phi.shape[1]):
             if c0 + j < order.start:
                 continue
@@ -196,8 +197,10 @@ def test_unguarded_covariance_would_blow_up():
     assert np.trace(res.P[0]) > 1e20
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    (dict(na=-1), "na"), (dict(nb=0), "nb"), (dict(nk=-2), "nk"), (dict(na=1.5), "na")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [(dict(na=-1), "na"), (dict(nb=0), "nb"), (dict(nk=-2), "nk"), (dict(na=1.5), "na")],
+)
 def test_bad_orders(kwargs, name):
     with pytest.raises(ValueError, match=rf"^{name} must be"):
         ARXOrder(**kwargs)
@@ -259,20 +262,21 @@ def test_detections_mask_equals_int_form_and_allows_several():
 
 
 def test_tau_before_and_after_recover_and_at_its_boundaries():
-    s = ForgettingSchedule(recover=100.0)             # 300 samples at Ts = 1/3
+    s = ForgettingSchedule(recover=100.0)  # 300 samples at Ts = 1/3
     assert s.recover_steps == 300 and ForgettingSchedule().recover_steps == -1
     kf = 1000
-    for j in (0, 1, 36, 150, 299):                    # still the post-fault law before recover
+    for j in (0, 1, 36, 150, 299):  # still the post-fault law before recover
         eta = np.exp(-j / 3 / 12.0)
         assert s.tau(kf + j, kf) == pytest.approx((10 * eta + 20 * (1 - eta)) * 3, rel=1e-12)
-    assert s.tau(kf + 300, kf) == 360.0               # back to tau_n exactly at recover
-    assert s.tau(kf - 1, kf) == 360.0                 # a detection in the future is not in force
+    assert s.tau(kf + 300, kf) == 360.0  # back to tau_n exactly at recover
+    assert s.tau(kf - 1, kf) == 360.0  # a detection in the future is not in force
     # a recover shorter than half a sample rounds to 0 steps: straight back to tau_n
     assert ForgettingSchedule(recover=0.1).recover_steps == 0
     assert ForgettingSchedule(recover=0.1).tau(kf, kf) == 360.0
     # k_f = 0 is a detection (only negative means none), during the start-up as well
     assert ForgettingSchedule().tau(5, 0) == pytest.approx(
-        (10 * np.exp(-5 / 36) + 20 * (1 - np.exp(-5 / 36))) * 3, rel=1e-12)
+        (10 * np.exp(-5 / 36) + 20 * (1 - np.exp(-5 / 36))) * 3, rel=1e-12
+    )
     assert ForgettingSchedule().tau(5, -1) == 60.0
 
 
@@ -283,16 +287,18 @@ def test_tau_any_integer_dtype_and_shapes():
     assert got.dtype == float and got[0] == want
     k = np.arange(6).reshape(2, 3)
     assert s.tau(k).shape == (2, 3) and s.tau(k, np.full((2, 1), 4)).shape == (2, 3)
-    np.testing.assert_array_equal(s.lam(np.array([0, 200]), np.array([-1, 200])),
-                                  [1 - 1 / 60, 1 - 1 / 30])
+    np.testing.assert_array_equal(
+        s.lam(np.array([0, 200]), np.array([-1, 200])), [1 - 1 / 60, 1 - 1 / 30]
+    )
     with pytest.raises(ValueError, match=_msg("k must be non-negative integers")):
         s.tau(np.array([1.0]))
     with pytest.raises(ValueError, match=_msg("k must be non-negative integers")):
         s.tau(np.array([3, -1]))
     with pytest.raises(ValueError, match=_msg("k_f must be integers (negative = no detection)")):
         s.tau(3, 1.5)
-    with pytest.raises(ValueError,
-                       match=_msg("k and k_f must broadcast, got shapes (3,) and (2,)")):
+    with pytest.raises(
+        ValueError, match=_msg("k and k_f must broadcast, got shapes (3,) and (2,)")
+    ):
         s.tau(np.arange(3), np.arange(2))
 
 
@@ -300,14 +306,14 @@ def test_schedule_fields_are_floats_and_checked_by_name():
     s = ForgettingSchedule(Ts=np.float32(0.5), tau_s=20, startup=np.int64(40), recover=np.int64(9))
     for name in ("Ts", "tau_s", "startup", "recover"):
         assert type(getattr(s, name)) is float, name
-    assert ForgettingSchedule(startup=0.0).tau(0) == 360.0       # no start-up region
+    assert ForgettingSchedule(startup=0.0).tau(0) == 360.0  # no start-up region
     with pytest.raises(ValueError, match=_msg("startup must be finite and >= 0, got -1.0")):
         ForgettingSchedule(startup=-1.0)
     with pytest.raises(ValueError, match=_msg("recover must be finite and > 0, got 0.0")):
         ForgettingSchedule(recover=0.0)
     with pytest.raises(ValueError, match=_msg("tau_f must exceed one sample (Ts), got 0.25")):
-        ForgettingSchedule(Ts=0.25, tau_f=0.25)                 # exactly one sample
-    assert ForgettingSchedule(Ts=0.25, tau_f=0.375).tau_f == 0.375   # 1.5 samples is enough
+        ForgettingSchedule(Ts=0.25, tau_f=0.25)  # exactly one sample
+    assert ForgettingSchedule(Ts=0.25, tau_f=0.375).tau_f == 0.375  # 1.5 samples is enough
     assert ForgettingSchedule(Ts=2.0, tau_f=3.0, tau_s=30.0, tau_n=60.0).tau(0) == 15.0
 
 
@@ -315,8 +321,9 @@ def test_for_period_fills_in_or_checks_the_loop_period():
     s = ForgettingSchedule(tau_n=90.0).for_period(0.5)
     assert s.Ts == 0.5 and s.tau_n == 90.0 and s.period == 0.5
     assert s.for_period(0.5) is s
-    with pytest.raises(ValueError,
-                       match=_msg("forgetting.Ts = 0.5 differs from the loop's Ts = 0.25")):
+    with pytest.raises(
+        ValueError, match=_msg("forgetting.Ts = 0.5 differs from the loop's Ts = 0.25")
+    ):
         s.for_period(0.25)
     with pytest.raises(ValueError, match=_msg("Ts must be finite and > 0, got 0")):
         ForgettingSchedule().for_period(0)
@@ -353,8 +360,8 @@ def test_constant_forgetting_horizon_and_stepwise_equals_whole_record():
     order = ARXOrder()
     Phi = regressor_matrix(rec.y, rec.r, order)
     res = rls(Phi, rec.y, forgetting=0.98, start=order.start)
-    np.testing.assert_allclose(res.tau[0, order.start:], 50.0, rtol=1e-12)
-    np.testing.assert_array_equal(res.lam[0, order.start:], 0.98)
+    np.testing.assert_allclose(res.tau[0, order.start :], 50.0, rtol=1e-12)
+    np.testing.assert_array_equal(res.lam[0, order.start :], 0.98)
     est = RecursiveLeastSquares(5, forgetting=0.98, k0=order.start)
     np.testing.assert_array_equal(est.current_lambda(), [0.98])
     for k in range(order.start, Phi.shape[1]):
@@ -362,7 +369,7 @@ def test_constant_forgetting_horizon_and_stepwise_equals_whole_record():
         np.testing.assert_array_equal(th, res.theta[:, k])
     np.testing.assert_allclose(est.tau, [50.0], rtol=1e-12)
     one = rls(Phi, rec.y, forgetting=1.0, start=order.start)
-    assert np.all(np.isinf(one.tau[0])) and np.all(one.lam[0, order.start:] == 1.0)
+    assert np.all(np.isinf(one.tau[0])) and np.all(one.lam[0, order.start :] == 1.0)
     est1 = RecursiveLeastSquares(5, forgetting=1.0)
     est1.step(Phi[:, order.start], rec.y[:, order.start])
     assert np.isinf(est1.tau[0])
@@ -372,7 +379,7 @@ def test_before_start_rows_hold_theta0_lambda_one_and_the_schedule():
     rec = simulate(LoopConfig(duration=60.0), [5])
     order = ARXOrder()
     Phi = regressor_matrix(rec.y, rec.r, order)
-    start = 130                                    # after the start-up region (120 samples)
+    start = 130  # after the start-up region (120 samples)
     th0 = np.array([0.1, -0.2, 0.3, -0.4, 0.5])
     res = rls(Phi, rec.y, start=start, theta0=th0)
     np.testing.assert_array_equal(res.theta[0, :start], np.tile(th0, (start, 1)))
@@ -392,26 +399,33 @@ def test_detections_at_the_edges_of_the_record():
     y = rec.y[:, 8:]
     K = Phi.shape[1]
     at0 = rls(Phi, y, detections=np.array([0]))
-    assert at0.lam[0, 0] == 1 - 1 / 30                 # k_f = 0 is a detection
+    assert at0.lam[0, 0] == 1 - 1 / 30  # k_f = 0 is a detection
     plain = rls(Phi, y)
-    late = rls(Phi, y, detections=np.array([K]))       # at or after the end: ignored
+    late = rls(Phi, y, detections=np.array([K]))  # at or after the end: ignored
     np.testing.assert_array_equal(late.theta, plain.theta)
-    with pytest.raises(ValueError, match=_msg(
-            f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), "
-            "got bool (1,)")):
+    with pytest.raises(
+        ValueError,
+        match=_msg(
+            f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), got bool (1,)"
+        ),
+    ):
         rls(Phi, y, detections=np.array([True]))
-    with pytest.raises(ValueError, match=_msg(
+    with pytest.raises(
+        ValueError,
+        match=_msg(
             f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), "
-            f"got int64 (1, {K})")):
+            f"got int64 (1, {K})"
+        ),
+    ):
         rls(Phi, y, detections=np.zeros((1, K), dtype=np.int64))
 
 
 def test_rls_arguments_are_checked_by_name():
     Phi, y = np.ones((10, 5)), np.ones(10)
-    assert rls(Phi, y[None]).theta.shape == (1, 10, 5)          # y (1, K) with Phi (K, m)
-    assert rls(np.ones((10, 1)), y).theta.shape == (1, 10, 1)   # a single regressor
-    assert rls(Phi, y, start=9).theta.shape == (1, 10, 5)       # one sample processed
-    assert rls(Phi, y, p0=100.0, trace_max=500.0).P.shape == (1, 5, 5)   # p0 m == trace_max
+    assert rls(Phi, y[None]).theta.shape == (1, 10, 5)  # y (1, K) with Phi (K, m)
+    assert rls(np.ones((10, 1)), y).theta.shape == (1, 10, 1)  # a single regressor
+    assert rls(Phi, y, start=9).theta.shape == (1, 10, 5)  # one sample processed
+    assert rls(Phi, y, p0=100.0, trace_max=500.0).P.shape == (1, 5, 5)  # p0 m == trace_max
     cases = [
         (dict(Phi=np.ones((1, 1, 10, 5))), "Phi must have ndim in (2, 3), got shape (1, 1, 10, 5)"),
         (dict(y=np.ones((1, 1, 10))), "y must have ndim in (1, 2), got shape (1, 1, 10)"),
@@ -472,11 +486,13 @@ def test_recursive_least_squares_defaults_state_and_messages():
         e.step(np.full((2, 2), np.nan), np.ones(2))
     with pytest.raises(ValueError, match=_msg("y contains NaN or inf")):
         e.step(np.ones((2, 2)), [np.nan, 0.0])
-    with pytest.raises(ValueError,
-                       match=_msg("mask must be a bool array of shape (2,), got int64 (2,)")):
+    with pytest.raises(
+        ValueError, match=_msg("mask must be a bool array of shape (2,), got int64 (2,)")
+    ):
         e.fault_detected(np.array([1, 0]))
-    with pytest.raises(ValueError,
-                       match=_msg("mask must be a bool array of shape (2,), got bool (3,)")):
+    with pytest.raises(
+        ValueError, match=_msg("mask must be a bool array of shape (2,), got bool (3,)")
+    ):
         e.fault_detected(np.array([True, False, True]))
 
 
@@ -490,6 +506,6 @@ def test_fault_detected_and_current_lambda_follow_the_schedule():
     est.step(np.ones((3, 2)), np.ones(3))
     np.testing.assert_array_equal(est.tau, [360.0, 30.0, 360.0])
     np.testing.assert_array_equal(est.lam, [1 - 1 / 360, 1 - 1 / 30, 1 - 1 / 360])
-    est.fault_detected()                                          # all runs, at k = 201
+    est.fault_detected()  # all runs, at k = 201
     assert est.k_f.tolist() == [201, 201, 201]
     np.testing.assert_allclose(est.current_lambda(), s.lam(np.full(3, 201), np.full(3, 201)))

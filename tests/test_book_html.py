@@ -24,6 +24,7 @@ either missing is a failure (``.ci/install-chromium`` installs Chromium; Playwri
 While a chapter is still the placeholder ("Chapter in preparation"), its figure requirement is an
 expected failure (xfail); once the real chapter lands it is enforced.
 """
+
 from __future__ import annotations
 
 import os
@@ -55,7 +56,7 @@ class FigureRequirement:
 
     page : path of the page under ``_build/html``.
     min_images : least number of ``<img>`` in the article body.
-    figure_ids : MyST figure labels (``:name: fig-2``) that must be element ids holding an ``<img>``.
+    figure_ids : MyST figure labels (``:name: fig-2``): element ids that must hold an ``<img>``.
     """
 
     page: str
@@ -71,13 +72,14 @@ FIGURE_REQUIREMENTS = (
     FigureRequirement("book/influence_isolation.html", 1, ("fig-5",)),
 )
 
+
 def _truthy(name: str) -> bool:
     return os.environ.get(name, "").strip().lower() in {"1", "true", "yes", "on"}
 
 
 def require_build() -> Path:
     if not (BUILD / "index.html").is_file():
-        msg = (f"no built book at {BUILD} (run `make book` first; `make test` runs before it)")
+        msg = f"no built book at {BUILD} (run `make book` first; `make test` runs before it)"
         if _truthy("FDI_REQUIRE_BOOK_BUILD"):
             pytest.fail(msg + " and FDI_REQUIRE_BOOK_BUILD is set")
         pytest.skip(msg)
@@ -96,7 +98,9 @@ def figure_problems(html: str, req: FigureRequirement) -> list[str]:
     problems = []
     n_img = len(body.find_all("img"))
     if n_img < req.min_images:
-        problems.append(f"{req.page}: {n_img} <img> in the article, expected at least {req.min_images}")
+        problems.append(
+            f"{req.page}: {n_img} <img> in the article, expected at least {req.min_images}"
+        )
     for fid in req.figure_ids:
         el = soup.find(id=fid)
         if el is None:
@@ -114,14 +118,19 @@ def _is_placeholder(html: str) -> bool:
 # Static checks
 # --------------------------------------------------------------------------------------------
 
+
 def test_figure_check_itself():
     """The static checker accepts a page that meets a requirement and names each shortfall."""
     req = FigureRequirement("x.html", 2, ("fig-a", "fig-b"))
-    good = ('<article class="bd-article"><figure id="fig-a"><img src="a.png"></figure>'
-            '<div id="fig-b"><p><img src="b.png"></p></div></article>')
+    good = (
+        '<article class="bd-article"><figure id="fig-a"><img src="a.png"></figure>'
+        '<div id="fig-b"><p><img src="b.png"></p></div></article>'
+    )
     assert figure_problems(good, req) == []
-    bad = ('<img src="logo.png"><article class="bd-article">'
-           '<figure id="fig-a"><p>no image</p></figure><img src="c.png"></article>')
+    bad = (
+        '<img src="logo.png"><article class="bd-article">'
+        '<figure id="fig-a"><p>no image</p></figure><img src="c.png"></article>'
+    )
     problems = figure_problems(bad, req)
     assert len(problems) == 3, problems
     assert "1 <img>" in problems[0]  # the logo outside the article does not count
@@ -155,13 +164,18 @@ def unresolved_xrefs(html: str) -> list[str]:
     build is not nit-picky.
     """
     soup = BeautifulSoup(html, "html.parser")
-    return [code.get_text() for code in _article(soup).select("code.xref.py")
-            if code.find_parent("a") is None]
+    return [
+        code.get_text()
+        for code in _article(soup).select("code.xref.py")
+        if code.find_parent("a") is None
+    ]
 
 
 def test_xref_check_itself():
-    page = ('<article class="bd-article"><a href="api/x.html#f"><code class="xref py py-func">'
-            'f()</code></a><code class="xref py py-func">gone()</code></article>')
+    page = (
+        '<article class="bd-article"><a href="api/x.html#f"><code class="xref py py-func">'
+        'f()</code></a><code class="xref py py-func">gone()</code></article>'
+    )
     assert unresolved_xrefs(page) == ["gone()"]
 
 
@@ -182,13 +196,17 @@ def test_bibliography_rendered():
     build = require_build()
     html = (build / "book" / "references.html").read_text(encoding="utf-8")
     text = BeautifulSoup(html, "html.parser").get_text(" ")
-    for needle in ("Diagnosis of Parametric Faults Based on Identification and Statistical Methods",
-                   "Automatic Tuning of PID Controllers",  # paper ref [1]
-                   "Adapting Multivariate Analysis for Monitoring"):  # paper ref [14]
+    for needle in (
+        "Diagnosis of Parametric Faults Based on Identification and Statistical Methods",
+        "Automatic Tuning of PID Controllers",  # paper ref [1]
+        "Adapting Multivariate Analysis for Monitoring",
+    ):  # paper ref [14]
         assert needle in text, f"{needle!r} not in the references page"
     # The paper's numbering: [1] is Astrom & Hagglund, [14] is Wise (the printed list).
-    labels = {" ".join(d.get_text(" ").split()).split("]")[0].strip("[ "): d.get_text(" ")
-              for d in BeautifulSoup(html, "html.parser").select("div.citation")}
+    labels = {
+        " ".join(d.get_text(" ").split()).split("]")[0].strip("[ "): d.get_text(" ")
+        for d in BeautifulSoup(html, "html.parser").select("div.citation")
+    }
     assert "Automatic Tuning of PID Controllers" in labels.get("1", ""), labels.keys()
     assert "Adapting Multivariate Analysis" in labels.get("14", ""), labels.keys()
 
@@ -200,9 +218,17 @@ def test_bibliography_rendered():
 #: Chromium's own flags.  Playwright drives the system's Chromium (``executable_path``): no
 #: browser is ever downloaded (never run ``playwright install``).
 CHROMIUM_ARGS = (
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--disable-dev-shm-usage", "--disable-extensions", "--mute-audio",
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-dev-shm-usage",
+    "--disable-extensions",
+    "--mute-audio",
     # No name resolves: nothing can leave the machine even if a request slipped past the route.
     "--host-resolver-rules=MAP * ~NOTFOUND",
 )
@@ -212,8 +238,13 @@ SCREENSHOTS = ROOT / "_build" / "screenshots"
 
 #: Chapters whose equations must be on the page (and so typeset): a check that finds no math
 #: anywhere would otherwise pass.
-MATH_PAGES = ("book/arx.html", "book/rls.html", "book/pca_detection.html",
-              "book/influence_isolation.html", "book/results.html")
+MATH_PAGES = (
+    "book/arx.html",
+    "book/rls.html",
+    "book/pca_detection.html",
+    "book/influence_isolation.html",
+    "book/results.html",
+)
 
 _LOCAL_SCHEMES = ("file:", "data:", "blob:", "about:")
 _LOCAL_HOSTS = ("localhost", "127.0.0.1", "::1")
@@ -237,6 +268,7 @@ def toc_pages(toc: Path = ROOT / "_toc.yml") -> tuple[list[str], list[str]]:
             if "file" in e:
                 pages.append(e["file"])
             walk(e.get("sections", []))
+
     pages.append(data["root"])
     walk(data.get("chapters", []))
     html = lambda files: [f + ".html" for f in files]  # noqa: E731
@@ -263,8 +295,9 @@ def _browser_unavailable(msg: str) -> None:
 def require_chromium() -> str:
     path = chromium_path()
     if path is None:
-        _browser_unavailable("Chromium not found (/usr/bin/chromium); install it with "
-                             "`bash .ci/install-chromium`")
+        _browser_unavailable(
+            "Chromium not found (/usr/bin/chromium); install it with `bash .ci/install-chromium`"
+        )
     return path
 
 
@@ -273,7 +306,9 @@ def browser():
     """One headless Chromium (the system's) for the module; every page gets a fresh context."""
     chromium = require_chromium()
     if sync_playwright is None:
-        _browser_unavailable("playwright is not installed (it is in the test extra: `make install`)")
+        _browser_unavailable(
+            "playwright is not installed (it is in the test extra: `make install`)"
+        )
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=chromium, args=list(CHROMIUM_ARGS))
         try:
@@ -334,8 +369,9 @@ class PageReport:
     blocked_remote: list[str] = field(default_factory=list)  # tolerated: remote, blocked on purpose
 
 
-def load_in_chromium(browser, url: str, screenshot: Path | None = None,
-                     timeout: float = 60.0) -> PageReport:
+def load_in_chromium(
+    browser, url: str, screenshot: Path | None = None, timeout: float = 60.0
+) -> PageReport:
     """Open ``url`` with every remote request aborted; report images, math, errors, requests.
 
     Every request that is not for a local file (or a server on this machine) is aborted, as on
@@ -345,9 +381,8 @@ def load_in_chromium(browser, url: str, screenshot: Path | None = None,
     delimiters left in the visible text.  With ``screenshot``, the whole page is saved there.
     """
     report = PageReport(url)
-    console, failed = [], []   # classified once the images are known
-    context = browser.new_context(viewport={"width": 1280, "height": 900},
-                                  service_workers="block")
+    console, failed = [], []  # classified once the images are known
+    context = browser.new_context(viewport={"width": 1280, "height": 900}, service_workers="block")
     context.set_default_timeout(timeout * 1000)
 
     def route(r):
@@ -361,8 +396,10 @@ def load_in_chromium(browser, url: str, screenshot: Path | None = None,
         context.route("**/*", route)
         page = context.new_page()
         page.on("pageerror", lambda exc: report.problems.append(f"JavaScript exception: {exc}"))
-        page.on("console", lambda msg: console.append(
-            (msg.type, msg.text, (msg.location or {}).get("url", ""))))
+        page.on(
+            "console",
+            lambda msg: console.append((msg.type, msg.text, (msg.location or {}).get("url", ""))),
+        )
         page.on("requestfailed", lambda req: failed.append((req.url, req.failure)))
         try:
             page.goto(url, wait_until="load")
@@ -395,8 +432,10 @@ def load_in_chromium(browser, url: str, screenshot: Path | None = None,
             report.problems.append(f"image did not load: {img['src']}")
     m = report.math
     if m["n_untypeset"]:
-        report.problems.append(f"{m['n_untypeset']} of {m['elements']} math elements not typeset "
-                               f"(MathJax: {m['mathjax']}), e.g. {m['untypeset']}")
+        report.problems.append(
+            f"{m['n_untypeset']} of {m['elements']} math elements not typeset "
+            f"(MathJax: {m['mathjax']}), e.g. {m['untypeset']}"
+        )
     if m["errors"]:
         report.problems.append(f"MathJax errors: {m['errors']}")
     if m["raw"]:
@@ -406,19 +445,37 @@ def load_in_chromium(browser, url: str, screenshot: Path | None = None,
 
 def _png(width: int, height: int) -> bytes:
     """A valid grey PNG, built with the standard library."""
+
     def chunk(kind: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        return (
+            struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        )
+
     raw = b"".join(b"\0" + b"\x80" * width for _ in range(height))
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0))
-            + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+    return (
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0))
+        + chunk(b"IDAT", zlib.compress(raw))
+        + chunk(b"IEND", b"")
+    )
 
 
 def test_is_local():
-    for url in ("file:///x/index.html", "data:image/png;base64,AA", "about:blank",
-                "http://localhost:8000/a.js", "http://127.0.0.1/", "http://[::1]:9/x"):
+    for url in (
+        "file:///x/index.html",
+        "data:image/png;base64,AA",
+        "about:blank",
+        "http://localhost:8000/a.js",
+        "http://127.0.0.1/",
+        "http://[::1]:9/x",
+    ):
         assert is_local(url), url
-    for url in ("https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js",
-                "http://localhost.example.com/", "https://user@evil.org/", "wss://x.org/s"):
+    for url in (
+        "https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js",
+        "http://localhost.example.com/",
+        "https://user@evil.org/",
+        "wss://x.org/s",
+    ):
         assert not is_local(url), url
 
 
@@ -440,7 +497,9 @@ def test_browser_check_itself(browser, tmp_path):
         '<img src="ok.png" loading="lazy" style="margin-top:5000px" alt="lazy">'
         r'<p>Untypeset: <span class="math">\(\theta(k)\)</span></p><p>$$x^2$$</p>'
         "<pre>code may show \\(raw\\) TeX</pre>"
-        "<script>throw new Error('probe-error')</script></body></html>", encoding="utf-8")
+        "<script>throw new Error('probe-error')</script></body></html>",
+        encoding="utf-8",
+    )
     shot = tmp_path / "shots" / "page.png"
     rep = load_in_chromium(browser, (tmp_path / "page.html").as_uri(), screenshot=shot)
     assert rep.title == "probe"
@@ -459,17 +518,22 @@ def test_browser_check_itself(browser, tmp_path):
 def test_browser_check_accepts_typeset_math(browser, tmp_path):
     """The same math typeset by the MathJax the book ships, offline: no problem reported."""
     from importlib.metadata import PackageNotFoundError, distribution
+
     try:
         mathjax = distribution("sphinx-mathjax-offline").locate_file(
-            "sphinx-mathjax-offline/static/mathjax/tex-chtml.js")
+            "sphinx-mathjax-offline/static/mathjax/tex-chtml.js"
+        )
     except PackageNotFoundError:
         pytest.skip("sphinx-mathjax-offline is not installed (book extra)")
     (tmp_path / "page.html").write_text(
         "<!doctype html><html><head><title>math</title>"
         f'<script defer src="{Path(mathjax).as_uri()}"></script></head><body>'
         r'<p>Inline <span class="math">\(\theta(k) = [a_1 \dots b_1]\)</span>.</p>'
-        r'<div class="math">\[\Delta\gamma_i^* = \frac{\Omega_i^T \Delta\theta}{\|\Omega_i\|^2}\]</div>'
-        "</body></html>", encoding="utf-8")
+        r'<div class="math">\[\Delta\gamma_i^* = '
+        r"\frac{\Omega_i^T \Delta\theta}{\|\Omega_i\|^2}\]</div>"
+        "</body></html>",
+        encoding="utf-8",
+    )
     rep = load_in_chromium(browser, (tmp_path / "page.html").as_uri())
     assert rep.math["mathjax"] == "typeset" and rep.math["containers"] == 2, rep.math
     assert not rep.problems and not rep.blocked_remote, rep
@@ -488,7 +552,9 @@ def test_built_page_in_browser(page, browser):
     assert path.is_file(), f"{page} missing from {build}"
     rep = load_in_chromium(browser, path.resolve().as_uri(), screenshot=_screenshot_path(page))
     assert rep.title, f"{page}: no document title, the page did not render"
-    assert not rep.problems, f"{page} in Chromium (network unreachable):\n" + "\n".join(rep.problems)
+    assert not rep.problems, f"{page} in Chromium (network unreachable):\n" + "\n".join(
+        rep.problems
+    )
     assert all(i["naturalWidth"] > 0 for i in rep.images)
     if page in MATH_PAGES:
         assert rep.math["elements"] > 0, f"{page}: no math on the page"

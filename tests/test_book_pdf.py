@@ -52,8 +52,9 @@ def poppler(tool: str, *args: str) -> str:
         if _truthy("CI"):
             pytest.fail(msg + " (CI=true: the PDF check is required)")
         pytest.skip(msg)
-    return subprocess.run([tool, *args], check=True, capture_output=True, text=True,
-                          timeout=300).stdout
+    return subprocess.run(
+        [tool, *args], check=True, capture_output=True, text=True, timeout=300
+    ).stdout
 
 
 @lru_cache(maxsize=1)
@@ -86,7 +87,9 @@ def shown_figures() -> int:
         if not nb.is_file():
             continue
         for cell in json.loads(nb.read_text(encoding="utf-8"))["cells"]:
-            if cell["cell_type"] != "code" or HIDDEN & set(cell.get("metadata", {}).get("tags", [])):
+            if cell["cell_type"] != "code" or HIDDEN & set(
+                cell.get("metadata", {}).get("tags", [])
+            ):
                 continue
             n += sum("image/png" in o.get("data", {}) for o in cell.get("outputs", []))
     return n
@@ -118,8 +121,9 @@ def test_pdf_has_every_chapter():
     config = yaml.safe_load((ROOT / "_config.yml").read_text(encoding="utf-8"))
     assert _norm(config["title"]) in text
     cell = json.loads((ROOT / f"{root[0]}.ipynb").read_text(encoding="utf-8"))["cells"][0]
-    section = next(line[3:] for line in "".join(cell["source"]).splitlines()
-                   if line.startswith("## "))
+    section = next(
+        line[3:] for line in "".join(cell["source"]).splitlines() if line.startswith("## ")
+    )
     assert _norm(section) in text, f"the root page's section {section!r} is not in the PDF"
 
 
@@ -141,7 +145,7 @@ def test_pdf_no_unresolved_references():
     text = pdf_text()
     for bad in ("??", "[?]"):
         at = text.find(bad)
-        assert at < 0, f"unresolved {bad!r} in the PDF: ...{text[max(0, at - 80):at + 40]}..."
+        assert at < 0, f"unresolved {bad!r} in the PDF: ...{text[max(0, at - 80) : at + 40]}..."
 
 
 def test_pdf_no_missing_characters():
@@ -153,9 +157,11 @@ def test_pdf_no_missing_characters():
 def test_pdf_bibliography():
     text = pdf_text()
     assert "Bibliography".casefold() in text.casefold()
-    for needle in ("Diagnosis of Parametric Faults Based on Identification and Statistical Methods",
-                   "Automatic Tuning of PID Controllers",  # paper ref [1]
-                   "Adapting Multivariate Analysis for Monitoring"):  # paper ref [14]
+    for needle in (
+        "Diagnosis of Parametric Faults Based on Identification and Statistical Methods",
+        "Automatic Tuning of PID Controllers",  # paper ref [1]
+        "Adapting Multivariate Analysis for Monitoring",
+    ):  # paper ref [14]
         assert needle in text, f"{needle!r} not in the PDF's bibliography"
     assert "Brito Palma et al." in text, "the author-year citations are not rendered"
     # The paper's numbering survives the LaTeX writer's single bibliography.

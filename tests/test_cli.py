@@ -5,13 +5,20 @@ import subprocess
 import sys
 
 import pytest
-
 from _comparison_oracle import expected_status
+
 from fdi_repro.cli import main
 from fdi_repro.results import STATUSES
 
-KEYS = {"detection_delay_s", "isolated_parameter", "isolated_sign", "isolation_delay_s",
-        "fault_magnitude", "final_angles_deg", "false_alarms_before_fault"}
+KEYS = {
+    "detection_delay_s",
+    "isolated_parameter",
+    "isolated_sign",
+    "isolation_delay_s",
+    "fault_magnitude",
+    "final_angles_deg",
+    "false_alarms_before_fault",
+}
 
 
 @pytest.fixture(scope="module")
@@ -61,8 +68,9 @@ def test_every_status_follows_its_rule_from_the_numbers(out_dir):
     # comparison.md shows the same rows with the same (bold) statuses, and the right counts
     md = (out_dir / "comparison.md").read_text()
     md_rows = _md_rows(md)
-    assert [(r["quantity"], r["status"]) for r in md_rows] == \
-        [(r["quantity"], f"**{r['status']}**") for r in rows]
+    assert [(r["quantity"], r["status"]) for r in md_rows] == [
+        (r["quantity"], f"**{r['status']}**") for r in rows
+    ]
     counts = ", ".join(f"{sum(r['status'] == st for r in rows)} {st}" for st in STATUSES)
     assert md.rstrip().splitlines()[-1] == counts
 
@@ -74,17 +82,24 @@ def test_default_folder_and_seed_option(tmp_path, monkeypatch):
     assert data["config"]["seed"] == 3
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["reproduce", "--seed", "-1"], "--seed"),
-    (["reproduce", "--seed", "x"], "--seed"),
-    (["reproduce", "--threshold", "magic"], "--threshold"),
-    (["reproduce", "--delay", "-2"], "delay"),
-    (["frobnicate"], "invalid choice"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["reproduce", "--seed", "-1"], "--seed"),
+        (["reproduce", "--seed", "x"], "--seed"),
+        (["reproduce", "--threshold", "magic"], "--threshold"),
+        (["reproduce", "--delay", "-2"], "delay"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
 def test_bad_arguments_exit_nonzero_with_one_line(argv, needle, tmp_path):
-    p = subprocess.run([sys.executable, "-m", "fdi_repro.cli", *argv, "--out", str(tmp_path)]
-                       if argv[0] == "reproduce" else [sys.executable, "-m", "fdi_repro.cli", *argv],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [sys.executable, "-m", "fdi_repro.cli", *argv, "--out", str(tmp_path)]
+        if argv[0] == "reproduce"
+        else [sys.executable, "-m", "fdi_repro.cli", *argv],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode != 0
     err = p.stderr.strip()
     assert "Traceback" not in err and len(err.splitlines()) == 1 and needle in err
@@ -94,10 +109,16 @@ def test_reproduce_with_the_structured_scheme(tmp_path):
     """`reproduce --scheme structured`: F1a and F1b isolated by the structured scheme, the
     files written, the numbers those of run_structured on the same records."""
     import json as _json
+
     from fdi_repro.cli import main
+
     assert main(["reproduce", "--scheme", "structured", "--out", str(tmp_path)]) == 0
-    for name in ("results_structured.json", "comparison_structured.md", "fig2_structured.png",
-                 "fig3_structured.png"):
+    for name in (
+        "results_structured.json",
+        "comparison_structured.md",
+        "fig2_structured.png",
+        "fig3_structured.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0
     res = _json.loads((tmp_path / "results_structured.json").read_text())
     assert res["runs"]["F1a"]["label_120s"] == "R+" and res["runs"]["F1b"]["label_120s"] == "R-"

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
-
 from _latch_oracle import latch_oracle as _latch_oracle
 from _match import whole as _msg
+
 from fdi_repro.detection import (
     WindowDetector,
     alarm_sequence,
@@ -27,7 +27,7 @@ def setup():
     cov = _cov(rng)
     chol = np.linalg.cholesky(cov)
     mean = np.array([0.9, -0.4, 0.05, 1.3, -0.02])
-    scale = np.array([1.0, 0.5, 0.01, 2.0, 0.001])       # parameters of very different size
+    scale = np.array([1.0, 0.5, 0.01, 2.0, 0.001])  # parameters of very different size
     n = 100000
     train = mean + scale * (rng.standard_normal((n, M)) @ chol.T)
     model = fit_pca(train, n_components=2)
@@ -40,8 +40,10 @@ def setup():
 
 def _run_online(det, theta, active=None):
     """Feed theta (N, K, m) sample by sample; return stacked (cd, fd, onset), each (N, K)."""
-    out = [det.step(theta[:, k], None if active is None else active[:, k])
-           for k in range(theta.shape[1])]
+    out = [
+        det.step(theta[:, k], None if active is None else active[:, k])
+        for k in range(theta.shape[1])
+    ]
     return tuple(np.stack([o[i] for o in out], axis=1) for i in range(3))
 
 
@@ -58,8 +60,9 @@ def test_window_centroids_matches_direct_mean():
             np.testing.assert_array_equal(cent[:, k], 0.0)
         else:
             assert valid[:, k].all()
-            np.testing.assert_allclose(cent[:, k], scores[:, k - L + 1:k + 1].mean(axis=1),
-                                       atol=1e-13)
+            np.testing.assert_allclose(
+                cent[:, k], scores[:, k - L + 1 : k + 1].mean(axis=1), atol=1e-13
+            )
 
 
 def test_centroid_statistic_definition(setup):
@@ -67,7 +70,7 @@ def test_centroid_statistic_definition(setup):
     theta = sample((2, 30), np.random.default_rng(2))
     cd, valid = centroid_statistic(model, theta, 15)
     assert cd.shape == (2, 30) and np.all(np.isfinite(cd))
-    c = model.transform(theta[:, 10:25]).mean(axis=1)            # window ending at k = 24
+    c = model.transform(theta[:, 10:25]).mean(axis=1)  # window ending at k = 24
     lam = model.eigenvalues
     np.testing.assert_allclose(cd[:, 24], c[:, 0] ** 2 / lam[0] + c[:, 1] ** 2 / lam[1], rtol=1e-12)
     assert np.all(cd[:, :14] == 0) and not valid[:, :14].any() and valid[:, 14:].all()
@@ -79,7 +82,7 @@ def test_online_equals_offline_per_sample(setup):
     rng = np.random.default_rng(3)
     N, K, L = 6, 400, 15
     theta = sample((N, K), rng)
-    theta[:, 200:] += 3 * model.scale * model.loadings[:, 0]      # a fault: large cd values
+    theta[:, 200:] += 3 * model.scale * model.loadings[:, 0]  # a fault: large cd values
     limit = 2.0
     det = WindowDetector(model, limit, window=L, n_runs=N, rearm=3)
     cd_on, fd_on, on_on = _run_online(det, theta)
@@ -88,7 +91,7 @@ def test_online_equals_offline_per_sample(setup):
     fd_off, on_off = alarm_sequence(cd_off, limit, valid=valid, rearm=3)
     np.testing.assert_array_equal(fd_on, fd_off)
     np.testing.assert_array_equal(on_on, on_off)
-    assert fd_on[:, 200:].any() and on_on.any()                   # the comparison is not vacuous
+    assert fd_on[:, 200:].any() and on_on.any()  # the comparison is not vacuous
 
 
 def test_online_inactive_runs_are_frozen(setup):
@@ -97,8 +100,8 @@ def test_online_inactive_runs_are_frozen(setup):
     N, K, L = 3, 120, 10
     theta = sample((N, K), rng)
     active = np.ones((N, K), dtype=bool)
-    active[1, 30:60] = False                                      # run 1 paused for 30 samples
-    theta[1, 30:60] = np.nan                                      # ignored while inactive
+    active[1, 30:60] = False  # run 1 paused for 30 samples
+    theta[1, 30:60] = np.nan  # ignored while inactive
     det = WindowDetector(model, 1.0, window=L, n_runs=N)
     cd, fd, onset = _run_online(det, theta, active)
     assert np.all(cd[1, 30:60] == 0) and not fd[1, 30:60].any() and not onset[1, 30:60].any()
@@ -120,8 +123,8 @@ def test_reset_clears_window(setup):
     det.reset(np.array([True, False]))
     np.testing.assert_array_equal(det.count, [0, L])
     cd, _, _ = _run_online(det, theta[:, 30:])
-    ref0, _ = centroid_statistic(model, theta[0, 30:], L)         # run 0 restarts at k = 30
-    ref1, _ = centroid_statistic(model, theta[1], L)               # run 1 untouched
+    ref0, _ = centroid_statistic(model, theta[0, 30:], L)  # run 0 restarts at k = 30
+    ref1, _ = centroid_statistic(model, theta[1], L)  # run 1 untouched
     np.testing.assert_allclose(cd[0], ref0, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(cd[1], ref1[30:], rtol=1e-10, atol=1e-10)
 
@@ -131,13 +134,13 @@ def test_detects_mean_shift_after_window_crosses(setup):
     model, sample, n = setup
     rng = np.random.default_rng(6)
     N, K, L, k0, alpha = 20, 500, 15, 300, 1e-6
-    delta = 5.0                                                    # shift of t1 (std sqrt(lam1))
+    delta = 5.0  # shift of t1 (std sqrt(lam1))
     theta = sample((N, K), rng)
     theta[:, k0:] += delta * model.scale * model.loadings[:, 0]
     limit = t2_limit_mean(2, n, L, alpha)
     det = WindowDetector(model, limit, window=L, n_runs=N)
     cd, fd, onset = _run_online(det, theta)
-    assert not fd[:, :k0].any()                                    # never before the fault
+    assert not fd[:, :k0].any()  # never before the fault
     # noise-free crossing: j shifted samples in the window, (j delta / L)^2 / lam1 > limit
     j = int(np.ceil(L * np.sqrt(limit * model.eigenvalues[0]) / delta))
     assert 1 < j < L
@@ -145,7 +148,7 @@ def test_detects_mean_shift_after_window_crosses(setup):
     assert onset.sum(axis=1).min() >= 1
     assert np.all(first >= k0)
     assert np.all(np.abs(first - (k0 + j - 1)) <= 4), first - k0
-    assert fd[:, k0 + L:].all()                                    # stays latched in alarm
+    assert fd[:, k0 + L :].all()  # stays latched in alarm
 
 
 def test_clean_case_never_fires(setup):
@@ -162,7 +165,7 @@ def test_false_alarm_rate_non_overlapping_windows(setup):
     theta = sample((N, L * per_run), np.random.default_rng(8))
     det = WindowDetector(model, t2_limit_mean(2, n, L, alpha), window=L, n_runs=N)
     _, fd, _ = _run_online(det, theta)
-    fd_windows = fd[:, L - 1::L]                                   # non-overlapping windows
+    fd_windows = fd[:, L - 1 :: L]  # non-overlapping windows
     assert fd_windows.shape == (N, per_run)
     count = fd_windows.size
     rate = fd_windows.mean()
@@ -174,9 +177,9 @@ def test_alarm_sequence_rising_edge_and_rearm():
     cd = np.array([0, 5, 5, 0, 5, 0, 0, 5, 5, 0, 0, 0, 5], dtype=float)
     fd, onset = alarm_sequence(cd, 1.0, rearm=1)
     np.testing.assert_array_equal(fd, cd > 1)
-    np.testing.assert_array_equal(np.flatnonzero(onset), [1, 4, 7, 12])      # every rising edge
+    np.testing.assert_array_equal(np.flatnonzero(onset), [1, 4, 7, 12])  # every rising edge
     _, onset2 = alarm_sequence(cd, 1.0, rearm=2)
-    np.testing.assert_array_equal(np.flatnonzero(onset2), [1, 7, 12])        # 1-sample dip ignored
+    np.testing.assert_array_equal(np.flatnonzero(onset2), [1, 7, 12])  # 1-sample dip ignored
     _, onset3 = alarm_sequence(cd, 1.0, rearm=3)
     np.testing.assert_array_equal(np.flatnonzero(onset3), [1, 12])
     # samples with a non-full window never alarm and do not count towards re-arming
@@ -184,18 +187,17 @@ def test_alarm_sequence_rising_edge_and_rearm():
     valid[9:11] = False
     fdv, onset4 = alarm_sequence(cd, 1.0, valid=valid, rearm=2)
     np.testing.assert_array_equal(np.flatnonzero(onset4), [1, 7])
-    cd_b = np.stack([cd, cd[::-1]])                                           # batched over runs
+    cd_b = np.stack([cd, cd[::-1]])  # batched over runs
     _, ob = alarm_sequence(cd_b, 1.0)
     np.testing.assert_array_equal(ob[1], alarm_sequence(cd[::-1], 1.0)[1])
 
 
 def test_detector_rearm_with_real_excursions(setup):
     model, sample, _ = setup
-    rng = np.random.default_rng(9)
     L = 5
-    theta = np.tile(model.mean, (1, 200, 1))                       # noise-free nominal
+    theta = np.tile(model.mean, (1, 200, 1))  # noise-free nominal
     shift = 5.0 * model.scale * model.loadings[:, 0]
-    theta[0, 50:70] += shift                                       # two excursions
+    theta[0, 50:70] += shift  # two excursions
     theta[0, 120:140] += shift
     det = WindowDetector(model, 1.0, window=L, n_runs=1)
     cd, fd, onset = _run_online(det, theta)
@@ -204,7 +206,7 @@ def test_detector_rearm_with_real_excursions(setup):
     assert 120 <= np.flatnonzero(onset[0])[1] < 120 + L
     det2 = WindowDetector(model, 1.0, window=L, n_runs=1, rearm=60)
     _, _, onset2 = _run_online(det2, theta)
-    assert np.flatnonzero(onset2[0]).size == 1                     # not re-armed in between
+    assert np.flatnonzero(onset2[0]).size == 1  # not re-armed in between
     det2.reset()
     assert det2.armed.all()
 
@@ -217,7 +219,7 @@ def test_reset_keep_alarm(setup):
     assert onset[0].sum() == 1 and not det.armed[0]
     det.reset(keep_alarm=True)
     _, fd, onset = _run_online(det, theta[:, 10:])
-    assert fd[0, 3:].all() and not onset.any()                     # same excursion, no new onset
+    assert fd[0, 3:].all() and not onset.any()  # same excursion, no new onset
     det.reset()
     _, _, onset = _run_online(det, theta[:, 10:])
     assert np.flatnonzero(onset[0]).tolist() == [3]
@@ -230,13 +232,13 @@ def test_bad_inputs(setup):
     with pytest.raises(ValueError, match=r"^L must be >= 2"):
         centroid_statistic(model, theta, 1)
     with pytest.raises(ValueError, match=r"^L = 21 is longer than the data"):
-        centroid_statistic(model, theta, 21)                       # window longer than data
+        centroid_statistic(model, theta, 21)  # window longer than data
     with pytest.raises(ValueError, match=r"^theta must have shape"):
-        centroid_statistic(model, theta[..., :4], 5)               # wrong m
+        centroid_statistic(model, theta[..., :4], 5)  # wrong m
     with pytest.raises(ValueError, match=r"^theta contains NaN"):
         centroid_statistic(model, np.where(np.arange(M) == 0, np.nan, theta), 5)
     with pytest.raises(ValueError, match=r"^theta must have shape"):
-        centroid_statistic(model, theta[0, 0], 5)                  # no time axis
+        centroid_statistic(model, theta[0, 0], 5)  # no time axis
     with pytest.raises(ValueError, match=r"^model must be a PCAModel"):
         centroid_statistic("model", theta, 5)
     with pytest.raises(ValueError, match=r"^scores contains NaN"):
@@ -257,9 +259,9 @@ def test_bad_inputs(setup):
         WindowDetector(None, 1.0)
     det = WindowDetector(model, 1.0, window=3, n_runs=2)
     with pytest.raises(ValueError, match=r"^theta must have shape"):
-        det.step(theta[:, 0, :4])                                  # wrong m
+        det.step(theta[:, 0, :4])  # wrong m
     with pytest.raises(ValueError, match=r"^theta must have shape"):
-        det.step(theta[0, 0])                                      # wrong N
+        det.step(theta[0, 0])  # wrong N
     with pytest.raises(ValueError, match=r"^theta contains NaN"):
         det.step(np.where(np.arange(M) == 2, np.inf, theta[:, 0]))
     with pytest.raises(ValueError, match=r"^active must be a bool array"):
@@ -288,14 +290,14 @@ def test_alarm_sequence_equals_the_latch_oracle_on_random_sequences(rearm):
     np.testing.assert_array_equal(fd, valid & (cd > 1.0))
     want = np.array([_latch_oracle(fd[i], valid[i], rearm) for i in range(N)])
     np.testing.assert_array_equal(onset, want)
-    assert onset.sum() > N                     # several onsets per run: re-alarming happened
+    assert onset.sum() > N  # several onsets per run: re-alarming happened
 
 
 def test_window_detector_realarms_after_rearm_in_ellipse_samples(setup):
     """Constructed excursions separated by in-ellipse gaps of 1, 2, 3 and 5 samples."""
     model, _, _ = setup
     lam1 = model.eigenvalues[0]
-    a = 10.0 * np.sqrt(lam1)                   # score t1 = a: cd = 100 full, 25 half-window
+    a = 10.0 * np.sqrt(lam1)  # score t1 = a: cd = 100 full, 25 half-window
     direction = model.scale * model.loadings[:, 0]
     L, rearm = 2, 3
     gaps = [1, 2, 3, 5]
@@ -309,7 +311,7 @@ def test_window_detector_realarms_after_rearm_in_ellipse_samples(setup):
     K = starts[-1] + 20
     theta = np.tile(model.mean, (1, K, 1))
     for s in starts:
-        theta[0, s:s + 2] += a * direction
+        theta[0, s : s + 2] += a * direction
     det = WindowDetector(model, 1.0, window=L, n_runs=1, rearm=rearm)
     cd, fd, onset = _run_online(det, theta)
     runs = [np.arange(s, s + 3) for s in starts]
@@ -319,8 +321,7 @@ def test_window_detector_realarms_after_rearm_in_ellipse_samples(setup):
     # in-ellipse gaps of 1, 2 (< rearm: no new onset), 3 and 5 (>= rearm: new onsets)
     cd_gaps = [runs[i + 1][0] - runs[i][-1] - 1 for i in range(len(gaps))]
     assert cd_gaps == gaps
-    np.testing.assert_array_equal(np.flatnonzero(onset[0]),
-                                  [runs[0][0], runs[3][0], runs[4][0]])
+    np.testing.assert_array_equal(np.flatnonzero(onset[0]), [runs[0][0], runs[3][0], runs[4][0]])
     # the same logic, by the oracle, on the detector's own cd with its full-window mask
     full = np.arange(K) >= L - 1
     np.testing.assert_array_equal(onset[0], _latch_oracle(fd[0], full, rearm))
@@ -336,7 +337,7 @@ def test_window_detector_realarms_after_rearm_in_ellipse_samples(setup):
 def test_scores_are_the_standardised_vectors_times_the_loadings(setup):
     model, sample, _ = setup
     theta = sample((7,), np.random.default_rng(20))
-    want = ((theta - model.mean) / model.scale) @ model.loadings       # eq. (4) then eq. (6)
+    want = ((theta - model.mean) / model.scale) @ model.loadings  # eq. (4) then eq. (6)
     np.testing.assert_allclose(model.transform(theta), want, rtol=1e-10, atol=1e-12)
 
 
@@ -361,13 +362,13 @@ def test_a_huge_excursion_leaves_no_round_off_behind():
     x = rng.standard_normal((200, 1))
     x[50:53] += 1e12
     cent, _ = window_centroids(x, L)
-    direct = np.array([x[k - L + 1:k + 1].mean(axis=0) for k in range(L - 1, 200)])
-    np.testing.assert_allclose(cent[70:], direct[70 - L + 1:], atol=1e-12)
+    direct = np.array([x[k - L + 1 : k + 1].mean(axis=0) for k in range(L - 1, 200)])
+    np.testing.assert_allclose(cent[70:], direct[70 - L + 1 :], atol=1e-12)
 
 
 def test_window_equal_to_the_record_and_shapes():
     s = np.arange(10.0).reshape(5, 2)
-    cent, valid = window_centroids(s, 5)                                 # L = K is allowed
+    cent, valid = window_centroids(s, 5)  # L = K is allowed
     np.testing.assert_array_equal(cent[4], [4.0, 5.0])
     assert valid.tolist() == [False] * 4 + [True]
     model = fit_pca(np.random.default_rng(23).standard_normal((50, 3)), n_components=2)
@@ -375,8 +376,9 @@ def test_window_equal_to_the_record_and_shapes():
     assert cd.shape == (4,)
     with pytest.raises(ValueError, match=_msg("scores must have shape (..., K, a), got (3,)")):
         window_centroids(np.ones(3), 2)
-    with pytest.raises(ValueError, match=_msg(
-            "L = 21 is longer than the data (K = 20 samples in theta)")):
+    with pytest.raises(
+        ValueError, match=_msg("L = 21 is longer than the data (K = 20 samples in theta)")
+    ):
         centroid_statistic(model, np.zeros((2, 20, 3)), 21)
     with pytest.raises(ValueError, match=_msg("model must be a PCAModel, got str")):
         centroid_statistic("model", np.zeros((20, 3)), 5)
@@ -384,24 +386,29 @@ def test_window_equal_to_the_record_and_shapes():
 
 def test_alarm_boundaries_defaults_and_dtypes():
     cd = np.array([0.0, 2.0, 1.0, 2.0, 0.5, 2.0])
-    fd, onset = alarm_sequence(cd, 1.0)                 # cd == limit is inside the ellipse
+    fd, onset = alarm_sequence(cd, 1.0)  # cd == limit is inside the ellipse
     assert fd.tolist() == [False, True, False, True, False, True]
     assert np.flatnonzero(onset).tolist() == [1, 3, 5]  # default rearm = 1: every rising edge
     fd_i, onset_i = alarm_sequence(cd, 1.0, valid=[1, 1, 1, 1, 1, 1])
     assert fd_i.dtype == bool and onset_i.dtype == bool
     from fdi_repro.detection import latch
+
     ex = cd > 1.0
     assert np.flatnonzero(latch(ex, True)).tolist() == [1, 3, 5]
     assert latch(ex, True).dtype == bool
-    assert latch(np.zeros((2, 0), bool), True).shape == (2, 0)    # an empty record
+    assert latch(np.zeros((2, 0), bool), True).shape == (2, 0)  # an empty record
     assert alarm_sequence(np.zeros((3, 0)), 1.0)[1].shape == (3, 0)
     cases = [
         (lambda: alarm_sequence(1.0, 1.0), "cd must have a time axis, got shape ()"),
         (lambda: alarm_sequence(cd, 1.0, rearm=1.5), "rearm must be an integer, got 1.5"),
-        (lambda: latch(np.bool_(True), True),
-         "exceed must be a bool array with a time axis, got bool ()"),
-        (lambda: latch(np.zeros(3), True),
-         "exceed must be a bool array with a time axis, got float64 (3,)"),
+        (
+            lambda: latch(np.bool_(True), True),
+            "exceed must be a bool array with a time axis, got bool ()",
+        ),
+        (
+            lambda: latch(np.zeros(3), True),
+            "exceed must be a bool array with a time axis, got float64 (3,)",
+        ),
         (lambda: latch(ex, [True, False]), "counted must broadcast to exceed's shape (6,)"),
         (lambda: latch(ex, True, rearm=0), "rearm must be >= 1, got 0"),
         (lambda: latch(ex, True, rearm="2"), "rearm must be an integer, got '2'"),
@@ -434,12 +441,12 @@ def test_inactive_rows_do_not_stop_the_rows_after_them(setup):
     N, K, L = 3, 50, 6
     theta = sample((N, K), np.random.default_rng(25))
     active = np.ones((N, K), dtype=bool)
-    active[0, 10:20] = False                                       # the first row paused
+    active[0, 10:20] = False  # the first row paused
     det = WindowDetector(model, 1.0, window=L, n_runs=N)
     cd, _, _ = _run_online(det, theta, active)
     for i in (1, 2):
         ref, _ = centroid_statistic(model, theta[i], L)
-        np.testing.assert_array_equal(cd[i], ref)                   # bit for bit
+        np.testing.assert_array_equal(cd[i], ref)  # bit for bit
     ref0, _ = centroid_statistic(model, theta[0, active[0]], L)
     np.testing.assert_array_equal(cd[0, active[0]], ref0)
 
@@ -449,7 +456,7 @@ def test_reset_restarts_the_ring_bit_for_bit(setup):
     L = 7
     theta = sample((2, 80), np.random.default_rng(26))
     det = WindowDetector(model, 1.0, window=L, n_runs=2)
-    _run_online(det, theta[:, :33])                                 # reset mid-ring
+    _run_online(det, theta[:, :33])  # reset mid-ring
     det.reset(np.array([True, False]))
     cd, _, _ = _run_online(det, theta[:, 33:])
     ref0, _ = centroid_statistic(model, theta[0, 33:], L)

@@ -51,29 +51,38 @@ def test_paper_runs_equal_the_numpy_engine(s, ref):
     names = [str(n) for n in ref["names"]]
     seeds = [int(x) for x in ref["seeds"]]
     res = ex.run_experiments(names, seeds, s)
-    np.testing.assert_array_equal(res.record.y, ref["y"])      # the simulation is bit-identical
+    np.testing.assert_array_equal(res.record.y, ref["y"])  # the simulation is bit-identical
     np.testing.assert_array_equal(res.record.u, ref["u"])
     np.testing.assert_array_equal(res.record.x, ref["x"])
     for key in ("theta", "tau", "cd", "an", "fm", "scores"):
         assert _rel(getattr(res, key), ref[key]) < 1e-9, key
     for key in ("fd", "onset", "fi"):
         np.testing.assert_array_equal(getattr(res, key), ref[key], err_msg=key)
-    assert res.onset.any() and (res.fi != 0).any()           # the comparison is not vacuous
+    assert res.onset.any() and (res.fi != 0).any()  # the comparison is not vacuous
 
 
 def test_monte_carlo_table_equals_the_numpy_engine(ref):
     """The per-run table of every variant whose definition did not change since the numpy
     engine (t2+q and signal-pca now use limits of their own statistic, limit-window is new)."""
     from fdi_repro import montecarlo as mc
-    same = ("paper", "projection", "secant", "limit-mean", "limit-chi2", "no-feedback",
-            "constant-forgetting")
-    r = mc.run_montecarlo(20, seed=7, plan=mc.build_plan(variants=same,
-                                                         s=ex.setup(diagnosis=ALARM)))
+
+    same = (
+        "paper",
+        "projection",
+        "secant",
+        "limit-mean",
+        "limit-chi2",
+        "no-feedback",
+        "constant-forgetting",
+    )
+    r = mc.run_montecarlo(
+        20, seed=7, plan=mc.build_plan(variants=same, s=ex.setup(diagnosis=ALARM))
+    )
     keep = np.isin(ref["mc_variant"], same)
     assert keep.sum() == r.table["variant"].size
     for key, v in r.table.items():
         if "mc_" + key not in ref:
-            continue                                 # a column added since (correct_fraction)
+            continue  # a column added since (correct_fraction)
         want = ref["mc_" + key][keep]
         if v.dtype == object or v.dtype.kind in "biu":
             np.testing.assert_array_equal(np.asarray(v).astype(want.dtype), want, err_msg=key)
@@ -97,8 +106,7 @@ def test_batch_equals_one_at_a_time_bit_for_bit(s):
     for i, (c, sd) in enumerate(zip(cfgs, seeds)):
         one = diagnose(simulate(c, [sd]), s.nominal, s.imx, s.diagnosis)
         for key in ("theta", "tau", "cd", "fd", "onset", "an", "fm", "fi", "scores"):
-            np.testing.assert_array_equal(getattr(one, key)[0], getattr(batch, key)[i],
-                                          err_msg=key)
+            np.testing.assert_array_equal(getattr(one, key)[0], getattr(batch, key)[i], err_msg=key)
 
 
 def test_results_do_not_depend_on_the_number_of_threads(s):
@@ -135,11 +143,14 @@ def test_stepwise_rls_equals_the_whole_record_kernel():
 
 def test_open_loop_estimates_equal_rls():
     from fdi_repro.diagnosis import open_loop_estimates
+
     rec = simulate(LoopConfig(duration=200.0), [1, 2])
     cfg = DiagnosisConfig()
     Phi = regressor_matrix(rec.y, rec.r, cfg.order)
-    np.testing.assert_array_equal(open_loop_estimates(rec, cfg, keep_from=30),
-                                  rls(Phi, rec.y, start=cfg.order.start).theta[:, 30:])
+    np.testing.assert_array_equal(
+        open_loop_estimates(rec, cfg, keep_from=30),
+        rls(Phi, rec.y, start=cfg.order.start).theta[:, 30:],
+    )
 
 
 def test_offline_and_stepwise_detectors_equal_the_online_loop(s):
@@ -164,8 +175,14 @@ def test_offline_and_stepwise_detectors_equal_the_online_loop(s):
 def test_stacked_rows_equal_separate_calls(s):
     rec = simulate([ex.experiment_config(n, s.loop) for n in ("F1a", "nominal")], [1, 2])
     lims = [s.nominal.limit, 10.0, np.inf]
-    both = online_arx(rec, s.nominal.pca, s.diagnosis, lims, q_limits=[np.inf, 3.0, np.inf],
-                      q_groups=[False, True, True])
+    both = online_arx(
+        rec,
+        s.nominal.pca,
+        s.diagnosis,
+        lims,
+        q_limits=[np.inf, 3.0, np.inf],
+        q_groups=[False, True, True],
+    )
     for g, (lim, ql, qg) in enumerate(zip(lims, [np.inf, 3.0, np.inf], [False, True, True])):
         one = online_arx(rec, s.nominal.pca, s.diagnosis, [lim], q_limits=[ql], q_groups=[qg])
         sl = slice(2 * g, 2 * g + 2)
@@ -177,21 +194,21 @@ def test_release_returns_the_estimator_to_the_nominal_law(s):
     """After an onset whose alarm clears, ``release`` brings tau back to tau_n; without it the
     post-fault law (tending to tau_s) stays for the rest of the run."""
     rec = simulate(ex.experiment_config("nominal", s.loop), [5])
-    low = 5.0                                    # a low limit: false alarms that clear again
+    low = 5.0  # a low limit: false alarms that clear again
     hold = online_arx(rec, s.nominal.pca, s.diagnosis, [low])
     rel = online_arx(rec, s.nominal.pca, DiagnosisConfig(release=10.0), [low])
     tau_n, tau_s = 120.0 * 3, 20.0 * 3
     assert hold.onset.any()
     k0 = int(np.argmax(hold.onset[0]))
-    assert np.all(hold.tau[0, k0 + 1:] <= tau_s + 1e-9)      # never back to the nominal law
-    assert hold.tau[0, k0 + 1] == pytest.approx(10.0 * 3)      # tau_f right after the onset
+    assert np.all(hold.tau[0, k0 + 1 :] <= tau_s + 1e-9)  # never back to the nominal law
+    assert hold.tau[0, k0 + 1] == pytest.approx(10.0 * 3)  # tau_f right after the onset
     # the same first onset; then the nominal law once the alarm has been off for 30 samples
     k1 = int(np.argmax(rel.onset[0]))
     assert k1 == k0
-    clear = ~rel.fd[0, k1 + 1:]
+    clear = ~rel.fd[0, k1 + 1 :]
     run = np.flatnonzero(np.convolve(clear, np.ones(30), "valid") == 30)
     assert run.size
-    kr = k1 + 1 + run[0] + 29                    # the 30th consecutive clear sample
+    kr = k1 + 1 + run[0] + 29  # the 30th consecutive clear sample
     assert rel.tau[0, kr] < tau_n and rel.tau[0, kr + 1] == tau_n
 
 
@@ -199,18 +216,29 @@ def test_numba_cache_dir_works_with_a_read_only_package(tmp_path):
     """Installed read-only (site-packages, Binder): with NUMBA_CACHE_DIR the kernels compile
     once into that directory and the next process loads them from there."""
     pkg = tmp_path / "site"
-    shutil.copytree(Path(__file__).parents[1] / "fdi_repro", pkg / "fdi_repro",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(
+        Path(__file__).parents[1] / "fdi_repro",
+        pkg / "fdi_repro",
+        ignore=shutil.ignore_patterns("__pycache__"),
+    )
     for p in [pkg, *pkg.rglob("*")]:
         p.chmod(0o555 if p.is_dir() else 0o444)
     cache = tmp_path / "cache"
     env = dict(os.environ, PYTHONPATH=str(pkg), NUMBA_CACHE_DIR=str(cache))
-    code = ("from fdi_repro.simulation import simulate, LoopConfig; "
-            "print(simulate(LoopConfig(duration=5.0), [0]).y.shape)")
+    code = (
+        "from fdi_repro.simulation import simulate, LoopConfig; "
+        "print(simulate(LoopConfig(duration=5.0), [0]).y.shape)"
+    )
     try:
         for _ in range(2):
-            out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                                 text=True, check=True, cwd=tmp_path)
+            out = subprocess.run(
+                [sys.executable, "-c", code],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+                cwd=tmp_path,
+            )
             assert out.stdout.strip() == "(1, 15)"
         assert any(cache.rglob("*.nbi")) and any(cache.rglob("*.nbc"))
         assert not any((pkg / "fdi_repro").rglob("*.nbi"))
@@ -219,24 +247,30 @@ def test_numba_cache_dir_works_with_a_read_only_package(tmp_path):
             p.chmod(0o755 if p.is_dir() else 0o644)
 
 
-@pytest.mark.parametrize("call, name", [
-    (lambda: simulate(LoopConfig(duration=5.0), ["a"]), "seeds"),
-    (lambda: simulate(LoopConfig(duration=5.0), [1], law="relay"), "law"),
-    (lambda: rls(np.full((20, 2), np.nan), np.zeros(20)), "Phi"),
-    (lambda: rls(np.zeros((20, 2)), np.zeros(19)), "y must have shape"),
-    (lambda: rls(np.zeros((20, 2)), np.zeros(20), start=2.5), "start"),
-    (lambda: rls(np.zeros((20, 2)), np.zeros(20), detections=np.zeros(20)), "detections"),
-    (lambda: rls(np.zeros((20, 2)), np.zeros(20), theta0=np.zeros(3)), "theta0"),
-    (lambda: RecursiveLeastSquares(2).step(np.zeros((1, 3)), np.zeros(1)), "phi must have shape"),
-    (lambda: RecursiveLeastSquares(2).step(np.zeros((1, 2)), [np.inf]), "y contains NaN"),
-    (lambda: ForgettingSchedule().tau(1.5), "k must be non-negative integers"),
-    (lambda: DiagnosisConfig(release=0.0), "release"),
-    (lambda: DiagnosisConfig(isolation_space="pca"), "isolation_space"),
-    (lambda: DiagnosisConfig(deviation="mean"), "deviation"),
-    (lambda: DiagnosisConfig(isolate="always"), "isolate"),
-    (lambda: DiagnosisConfig(threshold="strict"), "threshold"),
-    (lambda: DiagnosisConfig(threshold=-1.0), "threshold"),
-])
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: simulate(LoopConfig(duration=5.0), ["a"]), "seeds"),
+        (lambda: simulate(LoopConfig(duration=5.0), [1], law="relay"), "law"),
+        (lambda: rls(np.full((20, 2), np.nan), np.zeros(20)), "Phi"),
+        (lambda: rls(np.zeros((20, 2)), np.zeros(19)), "y must have shape"),
+        (lambda: rls(np.zeros((20, 2)), np.zeros(20), start=2.5), "start"),
+        (lambda: rls(np.zeros((20, 2)), np.zeros(20), detections=np.zeros(20)), "detections"),
+        (lambda: rls(np.zeros((20, 2)), np.zeros(20), theta0=np.zeros(3)), "theta0"),
+        (
+            lambda: RecursiveLeastSquares(2).step(np.zeros((1, 3)), np.zeros(1)),
+            "phi must have shape",
+        ),
+        (lambda: RecursiveLeastSquares(2).step(np.zeros((1, 2)), [np.inf]), "y contains NaN"),
+        (lambda: ForgettingSchedule().tau(1.5), "k must be non-negative integers"),
+        (lambda: DiagnosisConfig(release=0.0), "release"),
+        (lambda: DiagnosisConfig(isolation_space="pca"), "isolation_space"),
+        (lambda: DiagnosisConfig(deviation="mean"), "deviation"),
+        (lambda: DiagnosisConfig(isolate="always"), "isolate"),
+        (lambda: DiagnosisConfig(threshold="strict"), "threshold"),
+        (lambda: DiagnosisConfig(threshold=-1.0), "threshold"),
+    ],
+)
 def test_bad_input_is_refused_before_any_kernel(call, name):
     with pytest.raises(ValueError, match=name):
         call()
@@ -245,11 +279,14 @@ def test_bad_input_is_refused_before_any_kernel(call, name):
 def test_online_arx_refuses_bad_arguments(s):
     rec = simulate(LoopConfig(duration=60.0), [0])
     pca = s.nominal.pca
-    for kwargs, name in [(dict(limits=[]), "limits"), (dict(limits=["x"]), "limits"),
-                         (dict(limits=[1.0], q_limits=[1.0, 2.0]), "q_limits"),
-                         (dict(limits=[1.0], feedback=[1]), "feedback"),
-                         (dict(limits=[1.0], arm=2), "arm"),
-                         (dict(limits=[1.0], keep_from=180), "keep_from")]:
+    for kwargs, name in [
+        (dict(limits=[]), "limits"),
+        (dict(limits=["x"]), "limits"),
+        (dict(limits=[1.0], q_limits=[1.0, 2.0]), "q_limits"),
+        (dict(limits=[1.0], feedback=[1]), "feedback"),
+        (dict(limits=[1.0], arm=2), "arm"),
+        (dict(limits=[1.0], keep_from=180), "keep_from"),
+    ]:
         with pytest.raises(ValueError, match=name):
             online_arx(rec, pca, s.diagnosis, **kwargs)
     with pytest.raises(ValueError, match="pca must be a PCAModel"):
@@ -265,16 +302,18 @@ def test_the_sampling_period_is_given_once():
     rec = simulate(loop, [1])
     train = ex.train_nominal(rec, DiagnosisConfig(training_window=(40.0, 300.0)))
     f = cfg.schedule_for(0.25)
-    assert f.Ts == 0.25 and f.startup_steps == 160                # 40 s at 4 samples/s
+    assert f.Ts == 0.25 and f.startup_steps == 160  # 40 s at 4 samples/s
     out = online_arx(rec, train.pca, cfg, [np.inf])
-    assert out.tau[0, 200] == pytest.approx(120.0 / 0.25)       # tau_n = 120 s in samples
+    assert out.tau[0, 200] == pytest.approx(120.0 / 0.25)  # tau_n = 120 s in samples
     with pytest.raises(ValueError, match=r"^forgetting.Ts = 0.5 differs from the loop's Ts"):
         DiagnosisConfig(forgetting=ForgettingSchedule(Ts=0.5)).schedule_for(0.25)
 
 
 def test_threshold_as_a_number_or_a_callable(s):
     from dataclasses import replace
+
     from fdi_repro.diagnosis import threshold
+
     a, n = s.nominal.pca.n_components, s.nominal.samples.shape[0]
     assert threshold(replace(s.diagnosis, threshold=20.0), a, n) == 20.0
     seen = []
@@ -282,6 +321,7 @@ def test_threshold_as_a_number_or_a_callable(s):
     def rule(a_, n_, L_):
         seen.append((a_, n_, L_))
         return 3.0 * a_
+
     assert threshold(replace(s.diagnosis, threshold=rule), a, n) == 3.0 * a
     assert seen == [(a, n, s.diagnosis.window)]
     with pytest.raises(ValueError, match=r"^threshold \(callable's result\) must be finite"):
@@ -290,7 +330,8 @@ def test_threshold_as_a_number_or_a_callable(s):
         threshold(replace(s.diagnosis, threshold=lambda *_: 1 / 0), a, n)
     # the number is the limit the detector uses
     rec = simulate(ex.experiment_config("nominal", s.loop), [3])
-    low = ex.train_nominal(simulate(s.loop, [s.diagnosis.training_seed]),
-                           replace(s.diagnosis, threshold=2.0))
+    low = ex.train_nominal(
+        simulate(s.loop, [s.diagnosis.training_seed]), replace(s.diagnosis, threshold=2.0)
+    )
     assert low.limit == 2.0
     assert diagnose(rec, low, s.imx, replace(s.diagnosis, threshold=2.0)).onset.any()

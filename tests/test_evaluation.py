@@ -21,11 +21,19 @@ def _result(onsets, codes):
     for i, (ons, cs) in enumerate(zip(onsets, codes)):
         for k in ons:
             onset[i, k] = True
-            fd[i, k:k + 5] = True
+            fd[i, k : k + 5] = True
         for k0, c in cs:
             fi[i, k0:] = c
-    return SchemeResult(fd=fd, onset=onset, fi=fi, magnitude=np.where(fi != 0, 0.25, np.nan),
-                        names=("R", "Kp"), Ts=TS, cost_s=0.0, scheme="t")
+    return SchemeResult(
+        fd=fd,
+        onset=onset,
+        fi=fi,
+        magnitude=np.where(fi != 0, 0.25, np.nan),
+        names=("R", "Kp"),
+        Ts=TS,
+        cost_s=0.0,
+        scheme="t",
+    )
 
 
 def test_wilson_interval_matches_scipy():
@@ -36,7 +44,7 @@ def test_wilson_interval_matches_scipy():
 
 def test_poisson_interval_is_exact():
     lo, hi = poisson_rate_interval(3, 2.0)
-    assert stats.poisson.sf(2, lo * 2.0) == pytest.approx(0.025, abs=1e-9)   # P(X >= 3)
+    assert stats.poisson.sf(2, lo * 2.0) == pytest.approx(0.025, abs=1e-9)  # P(X >= 3)
     assert stats.poisson.cdf(3, hi * 2.0) == pytest.approx(0.025, abs=1e-9)
     lo0, hi0 = poisson_rate_interval(0, 10.0)
     assert lo0 == 0 and hi0 == pytest.approx(-np.log(0.025) / 10.0, rel=1e-9)
@@ -61,8 +69,9 @@ def test_fault_scenario_measures():
     # run 1: detection at 70, first Kp- (wrong) then R+ from 80: held from 80
     # run 2: never detected
     # run 3: detection at 65, R+ at 67 but UNKNOWN from 90 on
-    res = _result([[20, 62], [70], [], [65]],
-                  [[(66, 1)], [(72, -2), (80, 1)], [], [(67, 1), (90, UNKNOWN)]])
+    res = _result(
+        [[20, 62], [70], [], [65]], [[(66, 1)], [(72, -2), (80, 1)], [], [(67, 1), (90, UNKNOWN)]]
+    )
     e = evaluate_scenario(res, "R", 1.5, KF, ARM, horizon_s=30.0)
     assert e["false_alarms"]["count"] == 1
     assert e["false_alarms"]["fraction_runs"]["k"] == 1
@@ -93,19 +102,31 @@ def test_labels_read_at_the_horizon():
     """At a horizon after the detection: "not yet" (alarm on, no decision), a template, "none"
     (alarm off), "unknown"; and the held isolation and named-template columns."""
     from fdi_repro.metrics import run_metrics
+
     K, kf, Ts = 12, 2, 1.0
     onset = np.zeros((5, K), bool)
-    onset[:, 3] = True                                   # detected 1 s after the fault
+    onset[:, 3] = True  # detected 1 s after the fault
     fd = np.zeros((5, K), bool)
     fd[:, 3:] = True
-    fd[2, 5:] = False                                    # run 2: the alarm ended
+    fd[2, 5:] = False  # run 2: the alarm ended
     fi = np.zeros((5, K), np.int64)
-    fi[1, 5:] = 1                                        # R+ from 5 on: held
+    fi[1, 5:] = 1  # R+ from 5 on: held
     fi[3, 5:] = -2
     fi[4, 5:] = UNKNOWN
-    fi[1, 8] = 0                                         # run 1 wavers once: held from 9
-    m = run_metrics(onset, fd, kf, 0, Ts, ("R", "Kp"), 1, 0.5, fi=fi, horizons=(2.0,),
-                    magnitude_tail=np.full((5, 1), np.nan))
+    fi[1, 8] = 0  # run 1 wavers once: held from 9
+    m = run_metrics(
+        onset,
+        fd,
+        kf,
+        0,
+        Ts,
+        ("R", "Kp"),
+        1,
+        0.5,
+        fi=fi,
+        horizons=(2.0,),
+        magnitude_tail=np.full((5, 1), np.nan),
+    )
     assert m["label_2s"].tolist() == ["not yet", "R+", "none", "Kp-", "unknown"]
     np.testing.assert_array_equal(m["held_isolation_s"][[0, 2, 3, 4]], np.nan)
     assert m["held_isolation_s"][1] == pytest.approx(9 - kf)
@@ -127,6 +148,7 @@ def test_evaluate_bad_input():
 
 def test_code_labels_with_an_unknown_code():
     from fdi_repro.metrics import code_labels
+
     out = code_labels(np.array([1, -2, 0, UNKNOWN]), ("R", "Kp"), unknown_code=UNKNOWN)
     assert out.tolist() == ["R+", "Kp-", "none", "unknown"]
     assert code_labels(np.array([2, -1]), ("R", "Kp")).tolist() == ["Kp+", "R-"]

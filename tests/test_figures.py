@@ -55,12 +55,24 @@ def test_fig1_block_diagram():
     assert isinstance(fig, Figure)
     assert len(fig.axes) == 1
     texts = " ".join(t.get_text() for t in fig.axes[0].texts)
-    for word in ("D/A", "A/D", "DC motor", "PI controller", "Supervision", "w(t)", "v(t)",
-                 "u(k)", "y(k)", "r(k)", "z^{-d}", "our addition"):
+    for word in (
+        "D/A",
+        "A/D",
+        "DC motor",
+        "PI controller",
+        "Supervision",
+        "w(t)",
+        "v(t)",
+        "u(k)",
+        "y(k)",
+        "r(k)",
+        "z^{-d}",
+        "our addition",
+    ):
         assert word in texts, word
     # no typed chapter number: the book numbers its chapters itself
     assert not re.search(r"\bCh(apter|\.)\s*\d", texts), texts
-    assert len(plt.get_fignums()) == n0            # not registered with pyplot
+    assert len(plt.get_fignums()) == n0  # not registered with pyplot
 
 
 # --------------------------------------------------------------------------- Figs. 2-3
@@ -109,8 +121,11 @@ def test_fig_signals_cd_scales(res, scale):
 
 def _drawn_x(ax):
     """Time values of the solid data lines of ``ax`` (dotted truth and markers excluded)."""
-    xs = [np.asarray(ln.get_xdata(), dtype=float) for ln in ax.get_lines()
-          if ln.get_linestyle() == "-" and len(ln.get_xdata()) > 2]
+    xs = [
+        np.asarray(ln.get_xdata(), dtype=float)
+        for ln in ax.get_lines()
+        if ln.get_linestyle() == "-" and len(ln.get_xdata()) > 2
+    ]
     return np.concatenate(xs) if xs else np.array([])
 
 
@@ -120,13 +135,16 @@ def test_fig_signals_mask_isolation_starts_at_the_first_onset(res):
     k_on = int(np.flatnonzero(res.onset[0])[0])
     assert full.fdi_data["isolation_shown_from"] == pytest.approx(res.t[0])
     assert masked.fdi_data["isolation_shown_from"] == pytest.approx(res.t[k_on])
-    for panel in (4, 5):                      # an(k), fm(k)
+    for panel in (4, 5):  # an(k), fm(k)
         x = _drawn_x(masked.axes[panel])
         assert x.min() == pytest.approx(res.t[k_on])
         assert _drawn_x(full.axes[panel]).min() == pytest.approx(res.t[0])
         # the data drawn are the result's own, from the onset on
-        line = [ln for ln in masked.axes[panel].get_lines() if ln.get_linestyle() == "-"
-                and len(ln.get_xdata()) > 2][0]
+        line = [
+            ln
+            for ln in masked.axes[panel].get_lines()
+            if ln.get_linestyle() == "-" and len(ln.get_xdata()) > 2
+        ][0]
         sig = res.an if panel == 4 else res.fm
         np.testing.assert_array_equal(line.get_ydata(), sig[0, k_on:, 0])
         texts = " ".join(t.get_text() for t in masked.axes[panel].texts)
@@ -136,8 +154,9 @@ def test_fig_signals_mask_isolation_starts_at_the_first_onset(res):
         np.testing.assert_array_equal(_drawn_x(masked.axes[panel]), _drawn_x(full.axes[panel]))
     # the paper's figures mask by default, and can be asked not to
     assert figures.fig2(res, 0).fdi_data["isolation_shown_from"] == pytest.approx(res.t[k_on])
-    assert figures.fig3(res, 1, mask_isolation=False).fdi_data["isolation_shown_from"] == \
-        pytest.approx(res.t[0])
+    assert figures.fig3(res, 1, mask_isolation=False).fdi_data[
+        "isolation_shown_from"
+    ] == pytest.approx(res.t[0])
     with pytest.raises(ValueError, match=r"^mask_isolation must be a bool"):
         figures.fig_signals(res, 0, mask_isolation="yes")
 
@@ -145,7 +164,7 @@ def test_fig_signals_mask_isolation_starts_at_the_first_onset(res):
 def test_fig_signals_mask_without_any_detection():
     s = setup()
     quiet = run_experiments(["nominal"], [7], s)
-    assert not quiet.onset.any()              # seed 7 has no false alarm at the paper's limit
+    assert not quiet.onset.any()  # seed 7 has no false alarm at the paper's limit
     fig = figures.fig_signals(quiet, 0, mask_isolation=True)
     assert fig.fdi_data["isolation_shown_from"] is None
     assert _drawn_x(fig.axes[4]).size == 0
@@ -187,7 +206,7 @@ def test_fig4_scores(res):
     c = d["centroids"]
     k = d["centroid_steps"]
     assert res.nominal.pca.n_components == 2
-    np.testing.assert_allclose((c ** 2 / lam).sum(axis=1), res.cd[1, k], rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose((c**2 / lam).sum(axis=1), res.cd[1, k], rtol=1e-8, atol=1e-9)
     assert ax.get_xlabel().startswith("$t_1$") and ax.get_ylabel().startswith("$t_2$")
 
 
@@ -240,17 +259,26 @@ def test_fig5_other_plane_and_time(res):
         figures.fig5_influence(res, 0, at=5000.0)
 
 
-@pytest.mark.parametrize("plane", [("a1", "a1"), ("a1", "zz"), "a1a2", ("a1",),
-                                   ("a1", "a2", "a3"), (1, 2)])
+@pytest.mark.parametrize(
+    "plane", [("a1", "a1"), ("a1", "zz"), "a1a2", ("a1",), ("a1", "a2", "a3"), (1, 2)]
+)
 def test_fig5_bad_plane(res, plane):
     with pytest.raises(ValueError, match=r"^plane must be"):
         figures.fig5_influence(res, 0, plane=plane)
 
 
 # --------------------------------------------------------------------------- run checks
-@pytest.mark.parametrize("fn", [figures.fig_signals, figures.fig2, figures.fig3,
-                                figures.fig4_scores, figures.fig5_influence,
-                                figures.true_fault])
+@pytest.mark.parametrize(
+    "fn",
+    [
+        figures.fig_signals,
+        figures.fig2,
+        figures.fig3,
+        figures.fig4_scores,
+        figures.fig5_influence,
+        figures.true_fault,
+    ],
+)
 @pytest.mark.parametrize("run", [-1, 2, 1.0, True, "0"])
 def test_bad_run(res, fn, run):
     with pytest.raises(ValueError, match=r"^run must be an int"):
@@ -264,13 +292,23 @@ def test_bad_result():
 
 # --------------------------------------------------------------------------- loop delay
 def _rows():
-    return [SimpleNamespace(delay=d, relay_Kp=14.0 / (1 + 2 * d), relay_Ti=1.0 + d,
-                            zn_Kp=16.0 / (1 + 2 * d), zn_Ti=1.1 + d, rho_nominal=0.96,
-                            rho_R_up=0.965, rho_R_down=0.95 + 0.01 * d) for d in range(8)]
+    return [
+        SimpleNamespace(
+            delay=d,
+            relay_Kp=14.0 / (1 + 2 * d),
+            relay_Ti=1.0 + d,
+            zn_Kp=16.0 / (1 + 2 * d),
+            zn_Ti=1.1 + d,
+            rho_nominal=0.96,
+            rho_R_up=0.965,
+            rho_R_down=0.95 + 0.01 * d,
+        )
+        for d in range(8)
+    ]
 
 
 def test_fig_loop_delay():
-    fig = figures.fig_loop_delay(_rows()[::-1])     # order of the rows does not matter
+    fig = figures.fig_loop_delay(_rows()[::-1])  # order of the rows does not matter
     assert len(fig.axes) == 3
     assert _hlines_at(fig.axes[0], 1.69)
     assert _hlines_at(fig.axes[1], 6.42)
@@ -279,7 +317,7 @@ def test_fig_loop_delay():
     legend = " ".join(t.get_text() for t in fig.axes[0].get_legend().get_texts())
     # 0.4 Ku / 0.8 Tu is the modified Ziegler-Nichols rule of the paper's ref. [1]
     assert "modified Ziegler–Nichols (0.4 Ku)" in legend and "Åström" not in legend
-    assert len(fig.axes[2].get_lines()) >= 4        # R, 1.5 R, 0.5 R, limit
+    assert len(fig.axes[2].get_lines()) >= 4  # R, 1.5 R, 0.5 R, limit
     with pytest.raises(ValueError, match=r"^rows must not be empty"):
         figures.fig_loop_delay([])
     with pytest.raises(ValueError, match=r"^rows: each row needs the fields"):
@@ -312,15 +350,16 @@ def test_fig4_with_one_component_draws_the_threshold_interval():
     d = fig.fdi_data
     assert len(d["lambdas"]) == 1
     assert d["semi_axes"][0] == pytest.approx(np.sqrt(d["limit"] * d["lambdas"][0]))
-    np.testing.assert_allclose(d["centroids"][:, 0] ** 2 / d["lambdas"][0],
-                               res1.cd[0, d["centroid_steps"]], rtol=1e-9)
+    np.testing.assert_allclose(
+        d["centroids"][:, 0] ** 2 / d["lambdas"][0], res1.cd[0, d["centroid_steps"]], rtol=1e-9
+    )
 
 
 # --------------------------------------------------------------------------- distributions
 def test_ecdf_counts_runs_without_a_value():
     x, p, n = figures.ecdf([3.0, np.nan, 1.0, 2.0])
     np.testing.assert_array_equal(x, [1.0, 2.0, 3.0])
-    np.testing.assert_allclose(p, [0.25, 0.5, 0.75])        # tops out at 3 of 4 runs
+    np.testing.assert_allclose(p, [0.25, 0.5, 0.75])  # tops out at 3 of 4 runs
     assert n == 4
     with pytest.raises(ValueError, match=r"^values contains inf"):
         figures.ecdf([1.0, np.inf])
@@ -330,8 +369,10 @@ def test_fig_ecdfs_draws_each_group_and_the_reference_lines():
     rng = np.random.default_rng(0)
     a = rng.normal(2.0, 1.0, 50)
     b = np.r_[rng.normal(5.0, 1.0, 30), np.full(20, np.nan)]
-    pans = [figures.EcdfPanel("delay", {"A": a, "B": b}, "s", paper=30.0, truth=1.0, log=False),
-            figures.EcdfPanel("angle", {"A": a}, "deg")]
+    pans = [
+        figures.EcdfPanel("delay", {"A": a, "B": b}, "s", paper=30.0, truth=1.0, log=False),
+        figures.EcdfPanel("angle", {"A": a}, "deg"),
+    ]
     fig = figures.fig_ecdfs(pans, ncols=2, title="t")
     assert len(fig.axes) == 2
     d = fig.fdi_data["panels"]
@@ -340,8 +381,11 @@ def test_fig_ecdfs_draws_each_group_and_the_reference_lines():
     assert gb["median"] == pytest.approx(np.median(b[:30]))
     assert gb["p"][-1] == pytest.approx(0.6)
     # the step curves end at the fractions of runs with a value
-    tops = sorted(round(float(np.max(ln.get_ydata())), 6) for ln in fig.axes[0].get_lines()
-                  if len(ln.get_ydata()) > 2)
+    tops = sorted(
+        round(float(np.max(ln.get_ydata())), 6)
+        for ln in fig.axes[0].get_lines()
+        if len(ln.get_ydata()) > 2
+    )
     assert tops == [0.6, 1.0]
     assert _vlines_at(fig.axes[0], 30.0) and _vlines_at(fig.axes[0], 1.0)
     assert not _vlines_at(fig.axes[1], 30.0)
@@ -349,12 +393,15 @@ def test_fig_ecdfs_draws_each_group_and_the_reference_lines():
     assert "B: 30/50" in legend and "paper: 30" in legend
 
 
-@pytest.mark.parametrize("kwargs, msg", [
-    (dict(samples={}), r"^samples must be a non-empty mapping"),
-    (dict(samples={"A": []}), r"^samples\['A'\] must be a non-empty 1-D array"),
-    (dict(samples={"A": [1.0, np.inf]}), r"^samples\['A'\] contains inf"),
-    (dict(samples={"A": [1.0]}, paper=np.nan), r"^paper must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "kwargs, msg",
+    [
+        (dict(samples={}), r"^samples must be a non-empty mapping"),
+        (dict(samples={"A": []}), r"^samples\['A'\] must be a non-empty 1-D array"),
+        (dict(samples={"A": [1.0, np.inf]}), r"^samples\['A'\] contains inf"),
+        (dict(samples={"A": [1.0]}, paper=np.nan), r"^paper must be a finite number"),
+    ],
+)
 def test_ecdf_panel_validation(kwargs, msg):
     with pytest.raises(ValueError, match=msg):
         figures.EcdfPanel("t", **kwargs)

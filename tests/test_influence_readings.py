@@ -8,9 +8,16 @@ import pytest
 
 from fdi_repro.arx import ARXOrder, fit_arx
 from fdi_repro.experiments import setup
-from fdi_repro.influence import (INFLUENCE_READINGS, InfluenceSpec, asymptotic_influence,
-                                 asymptotic_theta, influence_for, influence_spec, influence_study,
-                                 rls_steady_influence)
+from fdi_repro.influence import (
+    INFLUENCE_READINGS,
+    InfluenceSpec,
+    asymptotic_influence,
+    asymptotic_theta,
+    influence_for,
+    influence_spec,
+    influence_study,
+    rls_steady_influence,
+)
 from fdi_repro.simulation import LoopConfig, simulate
 
 # a low operating point keeps the actuator far from its limits: the simulated loop is linear
@@ -27,7 +34,7 @@ def test_asymptotic_theta_is_the_limit_of_batch_least_squares(order):
     long = replace(LINEAR, duration=30000.0)
     seeds = list(range(100, 116))
     rec = simulate(long, seeds)
-    k0 = 300                                   # the initial transient of a steady start is nil
+    k0 = 300  # the initial transient of a steady start is nil
     fits = np.array([fit_arx(rec.y[i, k0:], rec.r[i, k0:], order) for i in range(len(seeds))])
     sem = fits.std(axis=0, ddof=1) / np.sqrt(len(seeds))
     got = asymptotic_theta(LINEAR, order)
@@ -36,7 +43,7 @@ def test_asymptotic_theta_is_the_limit_of_batch_least_squares(order):
     np.testing.assert_array_less(np.abs(fits.mean(axis=0) - got), 4 * sem)
     # the static-gain constraint of a loop with integral action, A(1) = B(1), nearly holds
     # (the intercept-free fit must reproduce the DC level r0 as well as the fluctuations)
-    assert 1 + got[: order.na].sum() == pytest.approx(got[order.na:].sum(), rel=1e-3)
+    assert 1 + got[: order.na].sum() == pytest.approx(got[order.na :].sum(), rel=1e-3)
 
 
 def test_asymptotic_influence_is_the_derivative_the_simulation_estimates():
@@ -45,7 +52,8 @@ def test_asymptotic_influence_is_the_derivative_the_simulation_estimates():
     for j in range(2):
         assert _angle(exact.Omega[:, j], sim.Omega[:, j]) < 2.0
         assert np.linalg.norm(exact.Omega[:, j]) == pytest.approx(
-            np.linalg.norm(sim.Omega[:, j]), rel=0.03)
+            np.linalg.norm(sim.Omega[:, j]), rel=0.03
+        )
     # the step does not matter for an exact map
     fine = asymptotic_influence(LoopConfig(), ("R",), step=1e-5).Omega[:, 0]
     np.testing.assert_allclose(fine, exact.Omega[:, 0], rtol=1e-4, atol=1e-8)
@@ -61,8 +69,9 @@ def test_rls_steady_chord_is_near_the_secant_of_the_same_size():
     sec = influence_study(LoopConfig(), ("R", "Kp"), factors=(1.5,)).secant["1.5"]
     for j in range(2):
         assert _angle(rls.Omega[:, j], sec.Omega[:, j]) < 5.0
-        assert np.linalg.norm(rls.Omega[:, j]) / np.linalg.norm(sec.Omega[:, j]) == \
-            pytest.approx(1.0, abs=0.1)
+        assert np.linalg.norm(rls.Omega[:, j]) / np.linalg.norm(sec.Omega[:, j]) == pytest.approx(
+            1.0, abs=0.1
+        )
 
 
 def test_named_readings_and_specs():

@@ -17,7 +17,7 @@ def _u(seed=0):
 
 def test_gain_change_is_inseparable_from_a_controller_gain_change():
     th = THETA.copy()
-    th[2:] *= 0.9                       # plant gain x 0.9 (e.g. the sensor gain)
+    th[2:] *= 0.9  # plant gain x 0.9 (e.g. the sensor gain)
     rate, g = separability_rate(_u(), th, THETA, 1e-3, start=100)
     assert rate < 1e-12
     assert g == pytest.approx(0.9, rel=1e-9)
@@ -27,7 +27,7 @@ def test_no_change_has_zero_rate_and_a_pole_change_a_positive_one():
     rate0, g0 = separability_rate(_u(), THETA, THETA, 1e-3, start=100)
     assert rate0 < 1e-12 and g0 == pytest.approx(1.0)
     th = THETA.copy()
-    th[1] = 0.2                          # move a pole
+    th[1] = 0.2  # move a pole
     rate, _ = separability_rate(_u(), th, THETA, 1e-3, start=100)
     assert rate > 1e-3
     # the rate scales with 1 / sigma^2

@@ -6,7 +6,6 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from _match import whole as _msg
 
 from fdi_repro.isolation import (
@@ -24,13 +23,15 @@ METHODS = [isolate_by_angle, isolate_by_projection]
 
 # A 5-parameter ARX feature vector [a1 a2 a3 b0 b1] with three well separated templates
 # of unequal norms (values are synthetic, only their geometry matters).
-OMEGA3 = np.array([
-    [0.80, -0.10, 0.05],
-    [-0.40, 0.60, 0.02],
-    [0.10, 0.30, -0.20],
-    [0.02, -0.05, 0.90],
-    [0.01, 0.20, 0.40],
-])
+OMEGA3 = np.array(
+    [
+        [0.80, -0.10, 0.05],
+        [-0.40, 0.60, 0.02],
+        [0.10, 0.30, -0.20],
+        [0.02, -0.05, 0.90],
+        [0.01, 0.20, 0.40],
+    ]
+)
 NAMES3 = ("R", "Kp", "J")
 THETA_NOM = np.array([-1.9, 1.2, -0.25, 0.01, 0.02])
 
@@ -60,7 +61,7 @@ def test_templates_are_well_separated(imx3):
 def test_exact_recovery_linear_model(imx3, method, j, dgamma):
     dgam = np.zeros(3)
     dgam[j] = dgamma
-    dtheta = OMEGA3 @ dgam                                 # eq. (11)
+    dtheta = OMEGA3 @ dgam  # eq. (11)
     res = method(dtheta, imx3)
     assert res.shape == ()
     assert int(res.index) == j
@@ -82,7 +83,7 @@ def test_fault_magnitudes_all_columns_eq12(imx3, j):
     dgam = 0.37
     dtheta = OMEGA3[:, j] * dgam
     fm = fault_magnitudes(dtheta, imx3)
-    expected = OMEGA3.T @ dtheta / np.sum(OMEGA3 ** 2, axis=0)   # eq. (12) literally
+    expected = OMEGA3.T @ dtheta / np.sum(OMEGA3**2, axis=0)  # eq. (12) literally
     np.testing.assert_allclose(fm, expected, rtol=1e-13, atol=1e-15)
     assert abs(fm[j] - dgam) < 1e-12
 
@@ -121,7 +122,7 @@ def test_angles_hand_computed_2d():
     np.testing.assert_allclose(projections([-1.0, 1.0], Om), [-1.0, 1.0], atol=1e-15)
     np.testing.assert_allclose(fault_magnitudes([-1.0, 1.0], Om), [-1.0, 0.5], atol=1e-15)
     imx = InfluenceMatrix(Om, ("R", "Kp"))
-    res = isolate_by_angle([-1.0, 1.5], imx)   # 33.69 deg to +e2, 56.31 deg to -e1
+    res = isolate_by_angle([-1.0, 1.5], imx)  # 33.69 deg to +e2, 56.31 deg to -e1
     assert res.label() == "Kp+"
     assert float(res.angle_deg) == pytest.approx(np.degrees(np.arctan2(1.0, 1.5)), abs=1e-12)
     assert float(res.magnitude) == pytest.approx(0.75, abs=1e-15)
@@ -142,14 +143,15 @@ def test_angle_between_templates():
 def test_small_angles_are_accurate_and_scale_free():
     """Kahan's formula: tiny angles are not lost as with arccos(cos)."""
     Om = np.array([[1.0], [0.0]])
-    eps = 1e-9                                   # radians
+    eps = 1e-9  # radians
     d = direct_angles([np.cos(eps), np.sin(eps)], Om)
     assert d[0] == pytest.approx(np.degrees(eps), rel=1e-6)
     d = direct_angles([-np.cos(eps), np.sin(eps)], Om)
     assert 180.0 - d[0] == pytest.approx(np.degrees(eps), rel=1e-6)
     for scale in (1e-300, 1e-150, 1.0, 1e150, 1e300):
-        np.testing.assert_allclose(direct_angles(scale * np.array([1.0, 1.0]), Om), [45.0],
-                                   atol=1e-12)
+        np.testing.assert_allclose(
+            direct_angles(scale * np.array([1.0, 1.0]), Om), [45.0], atol=1e-12
+        )
 
 
 def test_zero_dtheta_no_nan(imx3):
@@ -171,7 +173,7 @@ def test_angle_and_normalized_projection_agree_on_random_data():
     """|Omega_hat^T dtheta| = ||dtheta|| |cos|: eq. (14) and the angle rule pick the same fault."""
     rng = np.random.default_rng(1)
     for _ in range(20):
-        Om = rng.normal(size=(5, 3)) * rng.uniform(0.01, 100.0, size=3)   # unequal norms
+        Om = rng.normal(size=(5, 3)) * rng.uniform(0.01, 100.0, size=3)  # unequal norms
         imx = InfluenceMatrix(Om, NAMES3)
         dtheta = rng.normal(size=(200, 5))
         a = isolate_by_angle(dtheta, imx)
@@ -185,9 +187,9 @@ def test_angle_and_normalized_projection_agree_on_random_data():
 def test_unnormalized_projection_disagrees_with_angle_method():
     """Unequal norms: raw |Omega_j^T dtheta| favours the long template, the angle the closest."""
     a = np.radians(60.0)
-    Om = np.array([[1.0, 10 * np.cos(a)], [0.0, 10 * np.sin(a)]])   # ||R|| = 1, ||Kp|| = 10
+    Om = np.array([[1.0, 10 * np.cos(a)], [0.0, 10 * np.sin(a)]])  # ||R|| = 1, ||Kp|| = 10
     imx = InfluenceMatrix(Om, ("R", "Kp"))
-    dtheta = np.array([1.0, 0.3])           # 16.7 deg from R, 43.3 deg from Kp
+    dtheta = np.array([1.0, 0.3])  # 16.7 deg from R, 43.3 deg from Kp
     by_angle = isolate_by_angle(dtheta, imx)
     by_proj = isolate_by_projection(dtheta, imx)
     by_raw = isolate_by_projection(dtheta, imx, normalize=False)
@@ -231,7 +233,7 @@ def test_vectorised_shapes_equal_loop(imx3, method):
     rng = np.random.default_rng(3)
     N, K = 4, 7
     dtheta = rng.normal(size=(N, K, 5))
-    dtheta[1, 2] = 0.0                               # a zero deviation inside the batch
+    dtheta[1, 2] = 0.0  # a zero deviation inside the batch
     active = rng.random((N, K)) > 0.3
     res = method(dtheta, imx3, active=active)
     assert res.shape == (N, K)
@@ -250,14 +252,15 @@ def test_vectorised_shapes_equal_loop(imx3, method):
             assert int(one.index) == res.index[n, k]
             assert int(one.sign) == res.sign[n, k]
             # floats may differ in the last bit (BLAS blocking of the batched matmul)
-            assert float(one.angle_deg) == pytest.approx(res.angle_deg[n, k], rel=1e-13,
-                                                         abs=1e-12)
-            assert float(one.magnitude) == pytest.approx(res.magnitude[n, k], rel=1e-13,
-                                                         abs=1e-15)
+            assert float(one.angle_deg) == pytest.approx(res.angle_deg[n, k], rel=1e-13, abs=1e-12)
+            assert float(one.magnitude) == pytest.approx(res.magnitude[n, k], rel=1e-13, abs=1e-15)
             assert one.label() == res.label((n, k)) == labels[n, k]
-            np.testing.assert_allclose(direct_angles(dtheta[n, k], imx3),
-                                       direct_angles(dtheta, imx3)[n, k],
-                                       rtol=1e-13, atol=1e-12)
+            np.testing.assert_allclose(
+                direct_angles(dtheta[n, k], imx3),
+                direct_angles(dtheta, imx3)[n, k],
+                rtol=1e-13,
+                atol=1e-12,
+            )
     assert res.label((1, 2)) == "none"
 
 
@@ -331,28 +334,30 @@ def test_influence_matrix_helpers(imx3):
 def test_raw_array_and_imx_give_same_angles(imx3):
     dtheta = np.random.default_rng(4).normal(size=(10, 5))
     np.testing.assert_array_equal(direct_angles(dtheta, imx3), direct_angles(dtheta, OMEGA3))
-    np.testing.assert_array_equal(fault_magnitudes(dtheta, imx3),
-                                  fault_magnitudes(dtheta, OMEGA3))
+    np.testing.assert_array_equal(fault_magnitudes(dtheta, imx3), fault_magnitudes(dtheta, OMEGA3))
 
 
 # ----------------------------------------------------------------- bad input
-@pytest.mark.parametrize("kwargs, arg", [
-    (dict(Omega=np.ones(5), names=("R",)), "Omega"),                       # ndim 1
-    (dict(Omega=np.ones((5, 2, 1)), names=("R", "Kp")), "Omega"),          # ndim 3
-    (dict(Omega=np.ones((5, 0)), names=()), "names|Omega"),
-    (dict(Omega=np.full((5, 2), np.nan), names=("R", "Kp")), "Omega"),
-    (dict(Omega=np.array([[1.0, np.inf], [0.0, 1.0]]), names=("R", "Kp")), "Omega"),
-    (dict(Omega=np.array([[1.0, 0.0], [0.0, 0.0]]), names=("R", "Kp")), "Omega"),  # zero col
-    (dict(Omega=np.eye(2), names=("R", "R")), "names"),                    # duplicate
-    (dict(Omega=np.eye(2), names=("R",)), "names"),                        # wrong length
-    (dict(Omega=np.eye(2), names="RK"), "names"),                          # a bare string
-    (dict(Omega=np.eye(2), names=("R", "")), "names"),
-    (dict(Omega=np.eye(2), names=("R", 3)), "names"),
-    (dict(Omega=np.eye(2), names=("R", "Kp"), theta_nom=np.zeros(3)), "theta_nom"),
-    (dict(Omega=np.eye(2), names=("R", "Kp"), theta_nom=np.zeros((2, 1))), "theta_nom"),
-    (dict(Omega=np.eye(2), names=("R", "Kp"), theta_nom=[0.0, np.nan]), "theta_nom"),
-    (dict(Omega=[["a", "b"]], names=("R", "Kp")), "Omega"),
-])
+@pytest.mark.parametrize(
+    "kwargs, arg",
+    [
+        (dict(Omega=np.ones(5), names=("R",)), "Omega"),  # ndim 1
+        (dict(Omega=np.ones((5, 2, 1)), names=("R", "Kp")), "Omega"),  # ndim 3
+        (dict(Omega=np.ones((5, 0)), names=()), "names|Omega"),
+        (dict(Omega=np.full((5, 2), np.nan), names=("R", "Kp")), "Omega"),
+        (dict(Omega=np.array([[1.0, np.inf], [0.0, 1.0]]), names=("R", "Kp")), "Omega"),
+        (dict(Omega=np.array([[1.0, 0.0], [0.0, 0.0]]), names=("R", "Kp")), "Omega"),  # zero col
+        (dict(Omega=np.eye(2), names=("R", "R")), "names"),  # duplicate
+        (dict(Omega=np.eye(2), names=("R",)), "names"),  # wrong length
+        (dict(Omega=np.eye(2), names="RK"), "names"),  # a bare string
+        (dict(Omega=np.eye(2), names=("R", "")), "names"),
+        (dict(Omega=np.eye(2), names=("R", 3)), "names"),
+        (dict(Omega=np.eye(2), names=("R", "Kp"), theta_nom=np.zeros(3)), "theta_nom"),
+        (dict(Omega=np.eye(2), names=("R", "Kp"), theta_nom=np.zeros((2, 1))), "theta_nom"),
+        (dict(Omega=np.eye(2), names=("R", "Kp"), theta_nom=[0.0, np.nan]), "theta_nom"),
+        (dict(Omega=[["a", "b"]], names=("R", "Kp")), "Omega"),
+    ],
+)
 def test_influence_matrix_rejects_bad_input(kwargs, arg):
     with pytest.raises(ValueError, match=rf"^({arg})\b"):
         InfluenceMatrix(**kwargs)
@@ -367,17 +372,17 @@ def test_zero_column_error_names_parameter():
 def test_functions_reject_bad_input(func):
     Om = np.eye(3)[:, :2]
     with pytest.raises(ValueError, match=r"^dtheta\b"):
-        func(np.ones(4), Om)                              # mismatched m
+        func(np.ones(4), Om)  # mismatched m
     with pytest.raises(ValueError, match=r"^dtheta\b"):
         func(np.ones((2, 2)), Om)
     with pytest.raises(ValueError, match=r"^dtheta\b"):
-        func(1.0, Om)                                     # ndim 0
+        func(1.0, Om)  # ndim 0
     with pytest.raises(ValueError, match=r"^dtheta\b"):
         func([1.0, np.nan, 0.0], Om)
     with pytest.raises(ValueError, match=r"^Omega\b"):
-        func(np.ones(3), np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]]))   # zero column
+        func(np.ones(3), np.array([[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]]))  # zero column
     with pytest.raises(ValueError, match=r"^Omega\b"):
-        func(np.ones(3), np.ones(3))                      # ndim 1
+        func(np.ones(3), np.ones(3))  # ndim 1
     with pytest.raises(ValueError, match=r"^Omega\b"):
         func(np.ones(3), np.full((3, 2), np.nan))
 
@@ -395,7 +400,7 @@ def test_isolation_rejects_bad_input(imx3, method):
     with pytest.raises(ValueError, match=r"^active\b"):
         method(np.ones((4, 5)), imx3, active=np.ones(3, dtype=bool))
     with pytest.raises(ValueError, match=r"^active\b"):
-        method(np.ones((4, 5)), imx3, active=np.ones((2, 4), dtype=bool))   # would enlarge
+        method(np.ones((4, 5)), imx3, active=np.ones((2, 4), dtype=bool))  # would enlarge
     with pytest.raises(ValueError, match=r"^active\b"):
         method(np.ones((4, 5)), imx3, active=[0, 1, 2, 1])
     with pytest.raises(ValueError, match=r"^active\b"):
@@ -423,7 +428,7 @@ def test_other_bad_inputs(imx3):
     with pytest.raises(ValueError, match=r"^i\b"):
         res.label(7)
     with pytest.raises(ValueError, match=r"^i\b"):
-        res.label()                                    # a whole batch, not one element
+        res.label()  # a whole batch, not one element
 
 
 def test_overflow_is_an_error_not_inf():
@@ -453,14 +458,18 @@ def test_angle_method_against_a_brute_force_oracle():
     the 2p direct and indirect angles (arccos of normalised dot products) picks the column and
     the sign, the magnitude is eq. (12)."""
     from fdi_repro.isolation import InfluenceMatrix, direct_angles, isolate_by_angle
+
     rng = np.random.default_rng(3)
     W = rng.standard_normal((5, 3))
     imx = InfluenceMatrix(W, ("R", "Kp", "J"))
     D = rng.standard_normal((4, 7, 5))
-    cos = np.einsum("...i,ij->...j", D / np.linalg.norm(D, axis=-1, keepdims=True),
-                    W / np.linalg.norm(W, axis=0))
+    cos = np.einsum(
+        "...i,ij->...j",
+        D / np.linalg.norm(D, axis=-1, keepdims=True),
+        W / np.linalg.norm(W, axis=0),
+    )
     direct = np.degrees(np.arccos(np.clip(cos, -1, 1)))
-    both = np.concatenate([direct, 180.0 - direct], axis=-1)      # (..., 2p)
+    both = np.concatenate([direct, 180.0 - direct], axis=-1)  # (..., 2p)
     pick = np.argmin(both, axis=-1)
     want_index = pick % 3
     want_sign = np.where(pick < 3, 1, -1)
@@ -487,34 +496,43 @@ def _oracle_fi(D, W, normalize=True):
 
 def test_isolation_codes_equal_the_decisions_without_the_angles():
     from fdi_repro.isolation import isolation_codes
+
     rng = np.random.default_rng(12)
-    W = rng.standard_normal((5, 3)) * [1.0, 5.0, 0.2]       # unequal norms: the rules differ
+    W = rng.standard_normal((5, 3)) * [1.0, 5.0, 0.2]  # unequal norms: the rules differ
     imx = InfluenceMatrix(W, ("R", "Kp", "J"))
-    D = rng.standard_normal((2100, 5))                       # more than two blocks of 1024 rows
+    D = rng.standard_normal((2100, 5))  # more than two blocks of 1024 rows
     D[7] = 0.0
-    D[8] = W[:, 0]                                           # column 0: code +1
+    D[8] = W[:, 0]  # column 0: code +1
     for normalize in (True, False):
         fi = isolation_codes(D, imx, normalize=normalize)
         assert fi.dtype == np.int64 and fi.shape == (2100,)
         np.testing.assert_array_equal(fi, _oracle_fi(D, W, normalize))
-        ref = (isolate_by_angle(D, imx) if normalize
-               else isolate_by_projection(D, imx, normalize=False))
+        ref = (
+            isolate_by_angle(D, imx)
+            if normalize
+            else isolate_by_projection(D, imx, normalize=False)
+        )
         np.testing.assert_array_equal(fi, ref.fi())
     assert isolation_codes(D, imx)[8] == 1 and isolation_codes(D, imx)[7] == 0
     assert np.any(isolation_codes(D, imx) != isolation_codes(D, imx, normalize=False))
     act = np.arange(2100) % 3 != 0
-    np.testing.assert_array_equal(isolation_codes(D, imx, active=act),
-                                  np.where(act, _oracle_fi(D, W), 0))
+    np.testing.assert_array_equal(
+        isolation_codes(D, imx, active=act), np.where(act, _oracle_fi(D, W), 0)
+    )
     assert isolation_codes(D.reshape(3, 700, 5), imx).shape == (3, 700)
     with pytest.raises(ValueError, match=_msg("imx must be an InfluenceMatrix, got str")):
         isolation_codes(D, "imx")
     with pytest.raises(ValueError, match=_msg("normalize must be a bool, got 1")):
         isolation_codes(D, imx, normalize=1)
-    with pytest.raises(ValueError, match=_msg(
-            "dtheta must have shape (..., m) with m = 5 (rows of Omega), got shape (4,)")):
+    with pytest.raises(
+        ValueError,
+        match=_msg("dtheta must have shape (..., m) with m = 5 (rows of Omega), got shape (4,)"),
+    ):
         isolation_codes(np.ones(4), imx)
-    with pytest.raises(ValueError, match=_msg(
-            "active must broadcast to the batch shape (2100,) of dtheta, got shape (3,)")):
+    with pytest.raises(
+        ValueError,
+        match=_msg("active must broadcast to the batch shape (2100,) of dtheta, got shape (3,)"),
+    ):
         isolation_codes(D, imx, active=np.ones(3, bool))
 
 
@@ -529,65 +547,95 @@ def test_many_rows_equal_the_brute_force_oracle():
     np.testing.assert_array_equal(res.fi(), fi)
     cos = (D / np.linalg.norm(D, axis=1, keepdims=True)) @ (W / np.linalg.norm(W, axis=0))
     np.testing.assert_allclose(direct_angles(D, imx), np.degrees(np.arccos(cos)), atol=1e-9)
-    np.testing.assert_allclose(fault_magnitudes(D, imx), D @ W / np.sum(W * W, axis=0),
-                               rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(
+        fault_magnitudes(D, imx), D @ W / np.sum(W * W, axis=0), rtol=1e-12, atol=1e-15
+    )
 
 
 def test_tiny_and_huge_deviations_keep_their_direction_without_warnings():
     import warnings
+
     Om = np.eye(2)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         np.testing.assert_allclose(direct_angles([1e-308, 1e-308], Om), [45.0, 45.0], atol=1e-12)
         np.testing.assert_allclose(direct_angles([1e308, -1e308], Om), [45.0, 135.0], atol=1e-12)
-        assert direct_angles([-1.0, 0.0], Om)[0] == 180.0          # exactly antiparallel
-    with pytest.raises(ValueError, match=_msg(
-            "fault magnitudes overflowed: dtheta is too large or Omega too small for floating "
-            "point")):
+        assert direct_angles([-1.0, 0.0], Om)[0] == 180.0  # exactly antiparallel
+    with pytest.raises(
+        ValueError,
+        match=_msg(
+            "fault magnitudes overflowed: dtheta is too large or Omega too small for floating point"
+        ),
+    ):
         fault_magnitudes([1e300, 0.0], np.array([[1e-300], [0.0]]))
 
 
 def test_influence_matrix_shapes_and_stored_fields():
-    one = InfluenceMatrix(np.array([[3.0], [4.0]]), ("R",), [1.0, 2.0])   # p = 1
+    one = InfluenceMatrix(np.array([[3.0], [4.0]]), ("R",), [1.0, 2.0])  # p = 1
     assert one.norms.shape == (1,) and one.norms[0] == 5.0
     np.testing.assert_array_equal(one.unit, [[0.6], [0.8]])
     assert not one.theta_nom.flags.writeable and one.theta_nom.dtype == float
-    row = InfluenceMatrix(np.array([[1.0, -2.0]]), ("a", "b"))               # m = 1
+    row = InfluenceMatrix(np.array([[1.0, -2.0]]), ("a", "b"))  # m = 1
     assert row.angle_between("a", "b") == 180.0
-    assert row.with_columns("b").names == ("b",)                             # a single name
+    assert row.with_columns("b").names == ("b",)  # a single name
     built = InfluenceMatrix.from_columns({"R": [1.0, 0.0]}, theta_nom=[0.5, 0.5])
     np.testing.assert_array_equal(built.theta_nom, [0.5, 0.5])
     np.testing.assert_array_equal(built.deviation([1.0, 1.0]), [0.5, 0.5])
     cases = [
-        (lambda: InfluenceMatrix(np.eye(2)[:, :1] * [[0.0]], ("R",)),
-         "Omega column 0 ('R') has zero norm: an influence vector with no direction cannot be a "
-         "fault template"),
-        (lambda: direct_angles([1.0, 1.0], np.array([[1.0, 0.0], [0.0, 0.0]])),
-         "Omega column 1 has zero norm: an influence vector with no direction cannot be a fault "
-         "template"),
-        (lambda: InfluenceMatrix(np.eye(4)[:, :4], ("a", "b", "a", "c")),
-         "names must be unique, duplicated: ['a']"),
-        (lambda: InfluenceMatrix(np.eye(4), ("a", "b", "a", "b")),
-         "names must be unique, duplicated: ['a', 'b']"),
-        (lambda: InfluenceMatrix(np.eye(5)[:, :3], ("a", "b", "c"), np.ones((1, 5))),
-         "theta_nom must have ndim in (1,), got shape (1, 5)"),
-        (lambda: InfluenceMatrix(np.eye(5)[:, :3], ("a", "b", "c"), np.ones(4)),
-         "theta_nom must have shape (m,) = (5,), got (4,)"),
-        (lambda: InfluenceMatrix.from_columns([("R", [1.0, 0.0])]),
-         "columns must be a non-empty mapping name -> influence vector"),
-        (lambda: InfluenceMatrix.from_columns({}),
-         "columns must be a non-empty mapping name -> influence vector"),
-        (lambda: InfluenceMatrix.from_columns({"R": [np.nan, 0.0]}),
-         "columns['R'] contains NaN or inf"),
-        (lambda: InfluenceMatrix.from_columns({"R": [[1.0, 0.0]]}),
-         "columns['R'] must have ndim in (1,), got shape (1, 2)"),
+        (
+            lambda: InfluenceMatrix(np.eye(2)[:, :1] * [[0.0]], ("R",)),
+            "Omega column 0 ('R') has zero norm: an influence vector with no direction cannot be a "
+            "fault template",
+        ),
+        (
+            lambda: direct_angles([1.0, 1.0], np.array([[1.0, 0.0], [0.0, 0.0]])),
+            "Omega column 1 has zero norm: an influence vector with no direction cannot be a fault "
+            "template",
+        ),
+        (
+            lambda: InfluenceMatrix(np.eye(4)[:, :4], ("a", "b", "a", "c")),
+            "names must be unique, duplicated: ['a']",
+        ),
+        (
+            lambda: InfluenceMatrix(np.eye(4), ("a", "b", "a", "b")),
+            "names must be unique, duplicated: ['a', 'b']",
+        ),
+        (
+            lambda: InfluenceMatrix(np.eye(5)[:, :3], ("a", "b", "c"), np.ones((1, 5))),
+            "theta_nom must have ndim in (1,), got shape (1, 5)",
+        ),
+        (
+            lambda: InfluenceMatrix(np.eye(5)[:, :3], ("a", "b", "c"), np.ones(4)),
+            "theta_nom must have shape (m,) = (5,), got (4,)",
+        ),
+        (
+            lambda: InfluenceMatrix.from_columns([("R", [1.0, 0.0])]),
+            "columns must be a non-empty mapping name -> influence vector",
+        ),
+        (
+            lambda: InfluenceMatrix.from_columns({}),
+            "columns must be a non-empty mapping name -> influence vector",
+        ),
+        (
+            lambda: InfluenceMatrix.from_columns({"R": [np.nan, 0.0]}),
+            "columns['R'] contains NaN or inf",
+        ),
+        (
+            lambda: InfluenceMatrix.from_columns({"R": [[1.0, 0.0]]}),
+            "columns['R'] must have ndim in (1,), got shape (1, 2)",
+        ),
         (lambda: one.with_columns([]), "names must select at least one column"),
-        (lambda: row.deviation([1.0]),
-         "theta_nom is None: this InfluenceMatrix has no nominal vector"),
+        (
+            lambda: row.deviation([1.0]),
+            "theta_nom is None: this InfluenceMatrix has no nominal vector",
+        ),
         (lambda: isolate_by_angle([1.0, 1.0], "imx"), "imx must be an InfluenceMatrix, got str"),
-        (lambda: isolate_by_angle(np.ones((2, 2)), InfluenceMatrix(np.eye(2), ("a", "b")),
-                                  active=np.array(["a", "b"])),
-         "active must be a boolean mask, got dtype <U1"),
+        (
+            lambda: isolate_by_angle(
+                np.ones((2, 2)), InfluenceMatrix(np.eye(2), ("a", "b")), active=np.array(["a", "b"])
+            ),
+            "active must be a boolean mask, got dtype <U1",
+        ),
     ]
     for call, text in cases:
         with pytest.raises(ValueError, match=_msg(text)):
@@ -600,39 +648,58 @@ def test_influence_matrix_shapes_and_stored_fields():
 
 
 def test_isolation_result_fields_method_and_labels():
-    res = IsolationResult(index=[0.0, -1.0, 1.0], sign=[1.0, 0.0, -1.0], angle_deg=[1, 90, 2],
-                          magnitude=[1, 0, -2], names=["R", "Kp"], method="angle")
+    res = IsolationResult(
+        index=[0.0, -1.0, 1.0],
+        sign=[1.0, 0.0, -1.0],
+        angle_deg=[1, 90, 2],
+        magnitude=[1, 0, -2],
+        names=["R", "Kp"],
+        method="angle",
+    )
     assert res.index.dtype == np.int64 and res.sign.dtype == np.int64
     assert res.angle_deg.dtype == float and res.magnitude.dtype == float
     for name in ("index", "sign", "angle_deg", "magnitude"):
         assert not getattr(res, name).flags.writeable, name
     assert res.names == ("R", "Kp")
     np.testing.assert_array_equal(res.fi(), [1, 0, -2])
-    np.testing.assert_array_equal(res.isolated, [True, False, True])   # column 0 is isolated
+    np.testing.assert_array_equal(res.isolated, [True, False, True])  # column 0 is isolated
     assert res.shape == (3,)
     assert list(res.labels()) == ["R+", "none", "Kp-"]
     assert [res.label(i) for i in range(3)] == ["R+", "none", "Kp-"]
     # index -1 is "none" whatever the sign says
-    odd = IsolationResult(index=[-1], sign=[1], angle_deg=[90.0], magnitude=[0.0],
-                          names=("R",), method="angle")
+    odd = IsolationResult(
+        index=[-1], sign=[1], angle_deg=[90.0], magnitude=[0.0], names=("R",), method="angle"
+    )
     assert odd.label(0) == "none" and list(odd.labels()) == ["none"]
     with pytest.raises(ValueError, match=_msg("sign must have the shape (3,) of index, got (2,)")):
-        IsolationResult(index=[0, 1, 1], sign=[1, 1], angle_deg=[0, 0, 0], magnitude=[0, 0, 0],
-                        names=("a", "b"), method="angle")
+        IsolationResult(
+            index=[0, 1, 1],
+            sign=[1, 1],
+            angle_deg=[0, 0, 0],
+            magnitude=[0, 0, 0],
+            names=("a", "b"),
+            method="angle",
+        )
     imx = InfluenceMatrix(np.eye(2), ("a", "b"))
     assert isolate_by_projection([1.0, 0.0], imx).method == "projection"
-    assert isolate_by_projection([1.0, 0.0], imx, normalize=False).method == \
-        "projection-unnormalized"
+    assert (
+        isolate_by_projection([1.0, 0.0], imx, normalize=False).method == "projection-unnormalized"
+    )
 
 
 def test_overflowing_projections_raise_no_warning_and_label_messages():
     import warnings
+
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         a = direct_angles([1.5e308, 1.5e308], np.array([[1.0], [1.0]]))  # the dot product is inf
     assert a[0] == pytest.approx(0.0, abs=1e-6)
     res = isolate_by_angle(np.ones((3, 2)), InfluenceMatrix(np.eye(2), ("a", "b")))
-    with pytest.raises(ValueError, match=_msg(
+    with pytest.raises(
+        ValueError,
+        match=_msg(
             "i must index one element of a result of shape (3,), got i=slice(None, 2, None) "
-            "selecting shape (2,)")):
+            "selecting shape (2,)"
+        ),
+    ):
         res.label(slice(2))

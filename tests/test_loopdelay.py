@@ -16,7 +16,7 @@ def test_closed_loop_poles_match_python_control(d):
     G = control.c2d(motor_tf(cfg.motor), Ts, "zoh") * cfg.sensor_gain * cfg.actuator_gain
     ki = c.Kp * Ts / c.Ti
     C = control.tf([c.Kp, ki - c.Kp], [1, -1], Ts)  # Kp + ki / (z - 1)
-    delay = control.tf([1], [1] + [0] * d, Ts)      # z^-d
+    delay = control.tf([1], [1] + [0] * d, Ts)  # z^-d
     L = C * G * delay
     T = control.feedback(L, 1)
     ours = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(cfg)))
@@ -32,6 +32,7 @@ def test_ultimate_gain_is_marginal():
     cfg = LoopConfig()
     Ku, Tu = ultimate_gain(cfg)
     from dataclasses import replace
+
     below = replace(cfg, controller=replace(cfg.controller, Kp=0.99 * Ku, Ti=1e12))
     above = replace(cfg, controller=replace(cfg.controller, Kp=1.01 * Ku, Ti=1e12))
     assert spectral_radius(below) < 1 < spectral_radius(above)

@@ -9,7 +9,7 @@ from scipy import optimize, stats
 
 from fdi_repro.arming import run_paper_settled, settled_arm
 from fdi_repro.experiments import setup
-from fdi_repro.mahalanobis import (GaussianTemplates, mahalanobis_glr, mahalanobis_isolation)
+from fdi_repro.mahalanobis import GaussianTemplates, mahalanobis_glr, mahalanobis_isolation
 from fdi_repro.schemes import UNKNOWN
 from fdi_repro.simulation import LoopConfig, simulate
 
@@ -17,8 +17,9 @@ OMEGA = np.array([[1.0, 0.2], [0.5, -1.0], [0.0, 0.3]])
 
 
 def _model(cov):
-    return GaussianTemplates(theta_nom=np.zeros(3), precision=np.linalg.inv(cov), rank=3,
-                             Omega=OMEGA, names=("R", "Kp"))
+    return GaussianTemplates(
+        theta_nom=np.zeros(3), precision=np.linalg.inv(cov), rank=3, Omega=OMEGA, names=("R", "Kp")
+    )
 
 
 def test_glr_is_the_maximised_gaussian_log_likelihood_ratio():
@@ -29,9 +30,13 @@ def test_glr_is_the_maximised_gaussian_log_likelihood_ratio():
     d = rng.standard_normal(3)
     lam, dg, res = mahalanobis_glr(d, model)
     for j in range(2):
-        def negll(g):
-            return -(stats.multivariate_normal.logpdf(d, OMEGA[:, j] * g[0], cov)
-                     - stats.multivariate_normal.logpdf(d, np.zeros(3), cov))
+
+        def negll(g, d=d, j=j):
+            return -(
+                stats.multivariate_normal.logpdf(d, OMEGA[:, j] * g[0], cov)
+                - stats.multivariate_normal.logpdf(d, np.zeros(3), cov)
+            )
+
         opt = optimize.minimize(negll, [0.0])
         assert lam[j] == pytest.approx(-opt.fun, rel=1e-6)
         assert dg[j] == pytest.approx(opt.x[0], abs=1e-5)
@@ -42,7 +47,7 @@ def test_identity_metric_gives_the_papers_magnitude():
     model = _model(np.eye(3))
     d = 0.7 * OMEGA[:, 1]
     _, dg, res = mahalanobis_glr(d, model)
-    assert dg[1] == pytest.approx(0.7)                 # eq. (12)
+    assert dg[1] == pytest.approx(0.7)  # eq. (12)
     assert res[1] == pytest.approx(0.0, abs=1e-12)
 
 
@@ -52,14 +57,15 @@ def test_unexplained_part_is_chi_square():
     model = _model(cov)
     e = rng.multivariate_normal(np.zeros(3), cov, size=20000)
     _, _, res = mahalanobis_glr(e + 2.0 * OMEGA[:, 0], model)
-    assert res[:, 0].mean() == pytest.approx(2.0, rel=0.03)      # m - 1 = 2 degrees of freedom
+    assert res[:, 0].mean() == pytest.approx(2.0, rel=0.03)  # m - 1 = 2 degrees of freedom
     assert stats.kstest(res[:, 0], stats.chi2(2).cdf).pvalue > 1e-3
 
 
 def test_isolation_states():
     model = _model(np.eye(3) * 1e-4)
-    d = np.stack([3.0 * OMEGA[:, 0], -2.0 * OMEGA[:, 1], 1e-3 * OMEGA[:, 0],
-                  np.array([0.0, 0.0, 5.0])])
+    d = np.stack(
+        [3.0 * OMEGA[:, 0], -2.0 * OMEGA[:, 1], 1e-3 * OMEGA[:, 0], np.array([0.0, 0.0, 5.0])]
+    )
     code, mag = mahalanobis_isolation(d, model, margin=9.2, alpha=1e-3)
     assert code.tolist() == [1, -2, 0, UNKNOWN]
     assert mag[0] == pytest.approx(3.0) and mag[1] == pytest.approx(-2.0)
@@ -69,9 +75,14 @@ def test_isolation_states():
 
 
 def test_settled_arm():
-    cd = np.array([[0, 0, 50, 40, 10, 10, 10, 10, 30, 10],
-                   [0, 0, 10, 10, 10, 50, 50, 50, 50, 50],
-                   [0, 0, 60, 60, 60, 60, 60, 60, 60, 60]], dtype=float)
+    cd = np.array(
+        [
+            [0, 0, 50, 40, 10, 10, 10, 10, 30, 10],
+            [0, 0, 10, 10, 10, 50, 50, 50, 50, 50],
+            [0, 0, 60, 60, 60, 60, 60, 60, 60, 60],
+        ],
+        dtype=float,
+    )
     arm = settled_arm(cd, limit=40.0, window=3, earliest=0, latest=8)
     # run 0: <= 20 at 4, 5, 6 -> settled at 6; run 1: 2..4 -> 4; run 2: never -> latest
     assert arm.tolist() == [6, 4, 8]

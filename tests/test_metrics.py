@@ -18,7 +18,7 @@ def _onsets(K, *runs):
 
 def test_detection_delays_ignore_pre_fault_alarms_and_flag_misses():
     on = _onsets(100, [10, 55], [60], [], [5])
-    kf = np.array([50, 50, 50, 100])          # last run fault-free (fault_step = K)
+    kf = np.array([50, 50, 50, 100])  # last run fault-free (fault_step = K)
     d = M.detection_delays(on, kf, TS)
     np.testing.assert_array_equal(d[:2], [2.5, 5.0])
     assert np.isnan(d[2]) and np.isnan(d[3])
@@ -31,9 +31,9 @@ def test_detection_delays_ignore_pre_fault_alarms_and_flag_misses():
 def test_false_alarm_counts_and_rate():
     on = _onsets(100, [1, 10, 20, 55], [60], [], [30, 90])
     kf = np.array([50, 50, 50, 100])
-    c = M.false_alarm_counts(on, start_step=5, fault_step=kf)   # sample 1 is start-up
+    c = M.false_alarm_counts(on, start_step=5, fault_step=kf)  # sample 1 is start-up
     np.testing.assert_array_equal(c, [2, 0, 0, 2])
-    monitored = (kf - 5) * 36.0          # seconds: 45 samples of 36 s = 0.45 h, 95 -> 0.95 h
+    monitored = (kf - 5) * 36.0  # seconds: 45 samples of 36 s = 0.45 h, 95 -> 0.95 h
     r = M.false_alarm_rate(c, monitored)
     assert r["count"] == 4 and r["n_runs"] == 4
     assert r["hours"] == pytest.approx(3 * 0.45 + 0.95)
@@ -52,11 +52,11 @@ def test_quantile_summary():
 
 def test_isolation_delays_from_fault_and_from_detection():
     fi = np.zeros((4, 20), dtype=int)
-    fi[0, 12:] = 1          # correct (R+) from 12
-    fi[1, 11:14] = -2       # wrong first...
-    fi[1, 14:] = 1          # ...correct from 14
-    fi[2, 5:] = 1           # correct before the detection at 11 only counts from 11
-    fi[3, 12:] = 1          # not detected
+    fi[0, 12:] = 1  # correct (R+) from 12
+    fi[1, 11:14] = -2  # wrong first...
+    fi[1, 14:] = 1  # ...correct from 14
+    fi[2, 5:] = 1  # correct before the detection at 11 only counts from 11
+    fi[3, 12:] = 1  # not detected
     det = np.array([11, 11, 11, -1])
     a, b = M.isolation_delays(fi, det, true_code=1, fault_step=10, Ts=TS)
     np.testing.assert_array_equal(a[:3], [1.0, 2.0, 0.5])

@@ -102,14 +102,18 @@ def test_paper_variant_equals_run_experiments_and_summarize(result, seeds, plan)
 def test_secant_and_chi2_variants_equal_direct_diagnosis(result, seeds, plan):
     s = plan.setup
     sec = replace(s, imx=plan.imx["secant"])
-    _check_against_summaries(_rows(result, "secant"),
-                             run_experiments(["nominal"] * N + ["F1a"] * N, seeds * 2, sec))
+    _check_against_summaries(
+        _rows(result, "secant"), run_experiments(["nominal"] * N + ["F1a"] * N, seeds * 2, sec)
+    )
     nom = s.nominal
-    chi = replace(s, diagnosis=replace(s.diagnosis, threshold="chi2"),
-                  nominal=NominalModel(nom.pca, nom.theta_nom, plan.limits["limit-chi2"],
-                                       nom.samples))
-    _check_against_summaries(_rows(result, "limit-chi2"),
-                             run_experiments(["nominal"] * N + ["F1a"] * N, seeds * 2, chi))
+    chi = replace(
+        s,
+        diagnosis=replace(s.diagnosis, threshold="chi2"),
+        nominal=NominalModel(nom.pca, nom.theta_nom, plan.limits["limit-chi2"], nom.samples),
+    )
+    _check_against_summaries(
+        _rows(result, "limit-chi2"), run_experiments(["nominal"] * N + ["F1a"] * N, seeds * 2, chi)
+    )
 
 
 def test_no_feedback_rows_equal_a_loop_run_without_feedback(result, seeds, plan):
@@ -120,17 +124,23 @@ def test_no_feedback_rows_equal_a_loop_run_without_feedback(result, seeds, plan)
     lim = plan.limits["no-feedback"]
     own = online_arx(rec, s.nominal.pca, s.diagnosis, [lim], feedback=[False])
     kf = np.array([rec.y.shape[1]] * N + [plan.fault_step] * N)
-    codes = (np.array([0] * N + [1] * N))
-    want = M.run_metrics(own.onset, own.fd, kf, plan.arm, plan.Ts, plan.names, codes,
-                         np.array([0.0] * N + [0.5] * N))
+    codes = np.array([0] * N + [1] * N)
+    want = M.run_metrics(
+        own.onset, own.fd, kf, plan.arm, plan.Ts, plan.names, codes, np.array([0.0] * N + [0.5] * N)
+    )
     sel = result.rows("no-feedback")
-    for key in ("detection_delay_s", "false_alarms", "first_false_alarm_s",
-                "detected_fraction_after"):
+    for key in (
+        "detection_delay_s",
+        "false_alarms",
+        "first_false_alarm_s",
+        "detected_fraction_after",
+    ):
         np.testing.assert_array_equal(result.table[key][sel], want[key], err_msg=key)
     # before the first onset the loop does not depend on the detector: same first alarm
     a = result.rows("paper")
-    np.testing.assert_array_equal(result.table["first_false_alarm_s"][a],
-                                  result.table["first_false_alarm_s"][sel])
+    np.testing.assert_array_equal(
+        result.table["first_false_alarm_s"][a], result.table["first_false_alarm_s"][sel]
+    )
 
 
 def test_online_q_is_the_spe_of_the_window_mean(plan, seeds):
@@ -138,10 +148,10 @@ def test_online_q_is_the_spe_of_the_window_mean(plan, seeds):
     rec = simulate([experiment_config("F1a")] * 2, seeds[:2])
     out = online_arx(rec, s.nominal.pca, s.diagnosis, [np.inf], q_groups=[True])
     k, L, arm = 2000, s.diagnosis.window, plan.arm
-    xb = s.nominal.pca.standardize(out.theta[:, k - L + 1:k + 1]).mean(axis=1)
+    xb = s.nominal.pca.standardize(out.theta[:, k - L + 1 : k + 1]).mean(axis=1)
     P = s.nominal.pca.loadings
     np.testing.assert_allclose(out.q[:, k], np.sum((xb - xb @ P @ P.T) ** 2, axis=1), rtol=1e-9)
-    assert np.all(out.q[:, :arm + L - 1] == 0) and not out.onset.any()
+    assert np.all(out.q[:, : arm + L - 1] == 0) and not out.onset.any()
 
 
 def test_signal_pca_statistic_against_numpy(plan):
@@ -150,13 +160,13 @@ def test_signal_pca_statistic_against_numpy(plan):
     rec = simulate([experiment_config("nominal"), experiment_config("F1a")], [11, 12])
     cd, fd, onset = det.detect(rec)
     # oracle: lagged vectors, eq. (4)-(6) with numpy, window means by cumulative sums
-    Z = lagged_signals(rec, det.lags)[:, det.arm:]
+    Z = lagged_signals(rec, det.lags)[:, det.arm :]
     sc = ((Z - det.pca.mean) / det.pca.scale) @ det.pca.loadings
     cent, valid = window_centroids(sc, det.window)
-    want = np.where(valid, np.sum(cent ** 2 / det.pca.eigenvalues[:det.pca.n_components], -1), 0)
-    np.testing.assert_allclose(cd[:, det.arm:], want, rtol=1e-9, atol=1e-12)
-    assert np.all(cd[:, :det.arm + det.window - 1] == 0)
-    assert onset[1, plan.fault_step:].any()   # R x1.5 shifts u: an operating-point change
+    want = np.where(valid, np.sum(cent**2 / det.pca.eigenvalues[: det.pca.n_components], -1), 0)
+    np.testing.assert_allclose(cd[:, det.arm :], want, rtol=1e-9, atol=1e-12)
+    assert np.all(cd[:, : det.arm + det.window - 1] == 0)
+    assert onset[1, plan.fault_step :].any()  # R x1.5 shifts u: an operating-point change
 
 
 def test_workers_and_chunking_do_not_change_results(result, plan):
@@ -188,7 +198,7 @@ def test_summary_contents_and_intervals(result):
     k120 = int(np.sum(T["label_120s"][sel] == "R+"))
     assert r15["correct_120s"] == k120 / N
     lo, hi = r15["correct_120s_ci"]
-    assert lo <= r15["correct_120s"] <= hi and hi - lo > 0.2      # 4 runs: a wide interval
+    assert lo <= r15["correct_120s"] <= hi and hi - lo > 0.2  # 4 runs: a wide interval
     d = r15["detection_delay_s"]
     assert d["median_ci"][0] is None or d["median_ci"][0] <= d["median"] <= d["median_ci"][1]
     fa = paper["false_alarms"]["nominal_runs"]
@@ -210,11 +220,13 @@ def test_summary_contents_and_intervals(result):
 
 
 def test_q_limit():
-    lam = np.array([3.0, 1.0, 1.0, 1.0, 1.0])    # equal residual eigenvalues: Q ~ chi2(3)
-    assert q_limit_jackson_mudholkar(lam, 2, 0.01) == pytest.approx(stats.chi2.ppf(0.99, 3),
-                                                                    rel=0.02)
+    lam = np.array([3.0, 1.0, 1.0, 1.0, 1.0])  # equal residual eigenvalues: Q ~ chi2(3)
+    assert q_limit_jackson_mudholkar(lam, 2, 0.01) == pytest.approx(
+        stats.chi2.ppf(0.99, 3), rel=0.02
+    )
     assert q_limit_jackson_mudholkar(lam, 2, 0.01, gain=2.0) == pytest.approx(
-        2 * q_limit_jackson_mudholkar(lam, 2, 0.01))
+        2 * q_limit_jackson_mudholkar(lam, 2, 0.01)
+    )
     with pytest.raises(ValueError, match=r"^a must be < m = 5"):
         q_limit_jackson_mudholkar(lam, 5, 0.01)
 
@@ -229,8 +241,9 @@ def test_variant_registry_and_custom_variants(plan):
         Variant("x", "y", estimator="signals")
     assert VARIANTS["no-feedback"].loop_key == ("open",)
     # a new variant, unknown to the registry, runs through the same runner
-    eq7 = Variant("eq7-secant", "eq. (7) limit, secant vectors", threshold="eq7",
-                  influence="secant")
+    eq7 = Variant(
+        "eq7-secant", "eq. (7) limit, secant vectors", threshold="eq7", influence="secant"
+    )
     p2 = mc.build_plan(["nominal", "R*1.5"], ["paper", eq7], s=plan.setup, roc=False)
     r2 = mc.run_montecarlo(2, plan=p2, seed=SEED)
     assert list(dict.fromkeys(r2.table["variant"])) == ["paper", "eq7-secant"]
@@ -239,20 +252,50 @@ def test_variant_registry_and_custom_variants(plan):
 
 def test_outputs_and_cli(result, tmp_path, capsys):
     write_outputs(result, tmp_path)
-    for name in ("runs.csv", "summary.json", "roc.png", "delays.png", "confusion.png",
-                 "magnitudes.png"):
+    for name in (
+        "runs.csv",
+        "summary.json",
+        "roc.png",
+        "delays.png",
+        "confusion.png",
+        "magnitudes.png",
+    ):
         assert (tmp_path / name).stat().st_size > 0, name
-    assert not list(tmp_path.glob(".*tmp*"))            # no temporary file left
+    assert not list(tmp_path.glob(".*tmp*"))  # no temporary file left
     with open(tmp_path / "runs.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 2 * N * len(mc.DEFAULT_VARIANTS)
-    for col in ("scenario", "seed", "variant", "detection_delay_s", "false_alarms",
-                "isolated_parameter", "isolated_sign", "isolation_delay_s", "magnitude"):
+    for col in (
+        "scenario",
+        "seed",
+        "variant",
+        "detection_delay_s",
+        "false_alarms",
+        "isolated_parameter",
+        "isolated_sign",
+        "isolation_delay_s",
+        "magnitude",
+    ):
         assert col in rows[0]
     json.loads((tmp_path / "summary.json").read_text())
-    code = cli.main(["montecarlo", "--runs", "2", "--out", str(tmp_path / "cli"), "--scenarios",
-                     "nominal", "R*1.5", "--variants", "paper", "--no-plots", "--quiet",
-                     "--seed", "5"])
+    code = cli.main(
+        [
+            "montecarlo",
+            "--runs",
+            "2",
+            "--out",
+            str(tmp_path / "cli"),
+            "--scenarios",
+            "nominal",
+            "R*1.5",
+            "--variants",
+            "paper",
+            "--no-plots",
+            "--quiet",
+            "--seed",
+            "5",
+        ]
+    )
     assert code == 0
     with open(tmp_path / "cli" / "runs.csv") as fh:
         assert len(list(csv.DictReader(fh))) == 4
@@ -264,24 +307,45 @@ def test_an_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
 
     def boom(*a, **k):
         raise KeyboardInterrupt
+
     monkeypatch.setattr(ms, "summarize_table", boom)
     with pytest.raises(KeyboardInterrupt):
         write_outputs(result, tmp_path)
-    assert (tmp_path / "runs.csv").exists()             # written before, complete
+    assert (tmp_path / "runs.csv").exists()  # written before, complete
     assert not (tmp_path / "summary.json").exists()
     assert not list(tmp_path.glob(".*tmp*"))
 
 
-@pytest.mark.parametrize("argv, name", [
-    (["--runs", "0"], "--runs"), (["--runs", "-3"], "--runs"), (["--workers", "0"], "--workers"),
-    (["--chunk-size", "0"], "--chunk-size"), (["--scenarios", "bogus"], "scenarios"),
-    (["--scenarios", "X*2"], "scenarios"), (["--scenarios", "R*1"], "scenarios"),
-    (["--scenarios", "R*abc"], "scenarios"), (["--variants", "best"], "variants"),
-    (["--seed", "-1"], "--seed"), (["--roc-window", "0"], "--roc-window"),
-])
+@pytest.mark.parametrize(
+    "argv, name",
+    [
+        (["--runs", "0"], "--runs"),
+        (["--runs", "-3"], "--runs"),
+        (["--workers", "0"], "--workers"),
+        (["--chunk-size", "0"], "--chunk-size"),
+        (["--scenarios", "bogus"], "scenarios"),
+        (["--scenarios", "X*2"], "scenarios"),
+        (["--scenarios", "R*1"], "scenarios"),
+        (["--scenarios", "R*abc"], "scenarios"),
+        (["--variants", "best"], "variants"),
+        (["--seed", "-1"], "--seed"),
+        (["--roc-window", "0"], "--roc-window"),
+    ],
+)
 def test_bad_arguments_exit_2_naming_the_argument(argv, name, tmp_path, capsys):
-    base = ["montecarlo", "--runs", "1", "--out", str(tmp_path), "--scenarios", "nominal",
-            "--variants", "paper", "--no-plots", "--quiet"]
+    base = [
+        "montecarlo",
+        "--runs",
+        "1",
+        "--out",
+        str(tmp_path),
+        "--scenarios",
+        "nominal",
+        "--variants",
+        "paper",
+        "--no-plots",
+        "--quiet",
+    ]
     assert cli.main(base + argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("fdi-repro: error: ") and name in err and "\n" == err[-1]
@@ -306,25 +370,31 @@ def test_structured_and_settled_arming_variants_equal_their_direct_runs(seeds):
     directly (fdi_repro.structured.run_structured, fdi_repro.arming.run_paper_settled)."""
     from fdi_repro.arming import run_paper_settled
     from fdi_repro.structured import run_structured
-    plan = mc.build_plan(["nominal", "R*1.5", "J*1.5"], ["structured", "settled-arming"],
-                         roc=False)
+
+    plan = mc.build_plan(["nominal", "R*1.5", "J*1.5"], ["structured", "settled-arming"], roc=False)
     r = mc.run_montecarlo(N, plan=plan, seed=SEED)
     rec = simulate([sc.config(plan.loop) for sc in plan.scenarios for _ in range(N)], seeds * 3)
-    direct = {"structured": run_structured(rec, plan.structured),
-              "settled-arming": run_paper_settled(rec, plan.setup.nominal, plan.setup.imx,
-                                                  plan.setup.diagnosis)}
+    direct = {
+        "structured": run_structured(rec, plan.structured),
+        "settled-arming": run_paper_settled(
+            rec, plan.setup.nominal, plan.setup.imx, plan.setup.diagnosis
+        ),
+    }
     K = rec.y.shape[1]
     kf = np.array([K] * N + [plan.fault_step] * 2 * N)
     for v, res in direct.items():
         sel = r.rows(v)
         det = M.first_onset_after(res.onset, kf)
-        np.testing.assert_array_equal(r.table["detection_delay_s"][sel],
-                                      np.where(det >= 0, (det - kf) * plan.Ts, np.nan))
-        np.testing.assert_array_equal(r.table["false_alarms"][sel],
-                                      M.false_alarm_counts(res.onset, plan.arm, kf))
+        np.testing.assert_array_equal(
+            r.table["detection_delay_s"][sel], np.where(det >= 0, (det - kf) * plan.Ts, np.nan)
+        )
+        np.testing.assert_array_equal(
+            r.table["false_alarms"][sel], M.false_alarm_counts(res.onset, plan.arm, kf)
+        )
         last = res.fi[:, -1]
         assert list(r.table["isolated_parameter"][sel]) == [
-            "unknown" if c == 99 else ("R", "Kp")[abs(c) - 1] if c else "" for c in last]
+            "unknown" if c == 99 else ("R", "Kp")[abs(c) - 1] if c else "" for c in last
+        ]
     # the structured scheme names J*1.5 unknown (its target), the paper R or Kp
     s = summarize_table(r)["variants"]["structured"]["scenarios"]["J*1.5"]
     assert s["declared_unknown_120s"] >= 0.75 and "declared_unknown_120s_ci" in s
@@ -339,8 +409,10 @@ def test_a_dying_worker_raises_instead_of_hanging(tmp_path):
     script.write_text(
         "from fdi_repro import montecarlo as mc\n"
         "mc.run_montecarlo(2, scenarios=['nominal'], variants=['paper'], workers=2, chunk_size=1,\n"
-        "                  progress=False)\n")
-    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                          timeout=300, cwd=tmp_path)
+        "                  progress=False)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
     assert proc.returncode != 0
     assert "a Monte Carlo worker process died" in proc.stderr

@@ -8,13 +8,19 @@ import pytest
 from scipy.signal import lfilter
 
 from fdi_repro.arx import ARXOrder, fit_arx
-from fdi_repro.outputerror import (PLANT_ORDER, OEModel, fit_oe, oe_filter, oe_simulate,
-                                   steiglitz_mcbride)
+from fdi_repro.outputerror import (
+    PLANT_ORDER,
+    OEModel,
+    fit_oe,
+    oe_filter,
+    oe_simulate,
+    steiglitz_mcbride,
+)
 from fdi_repro.plant import motor_tf
 from fdi_repro.simulation import LoopConfig, simulate
 
 ORDER = ARXOrder(2, 2, 3)
-THETA = np.array([-1.5, 0.6, 0.5, 0.3])          # F = 1 - 1.5 q^-1 + 0.6 q^-2 (poles 0.75 +- 0.19j)
+THETA = np.array([-1.5, 0.6, 0.5, 0.3])  # F = 1 - 1.5 q^-1 + 0.6 q^-2 (poles 0.75 +- 0.19j)
 
 
 def _records(n_runs=3, K=4000, noise=0.02, seed=0):
@@ -26,7 +32,7 @@ def _records(n_runs=3, K=4000, noise=0.02, seed=0):
 
 def _direct(theta, u, order):
     """Plain difference-equation oracle of the OE output from steady state."""
-    f, b = theta[:order.na], theta[order.na:]
+    f, b = theta[: order.na], theta[order.na :]
     g = b.sum() / (1.0 + f.sum())
     K = u.shape[0]
     y = np.empty(K)
@@ -44,8 +50,9 @@ def _direct(theta, u, order):
 def test_simulation_matches_difference_equation():
     rng = np.random.default_rng(1)
     u = 0.5 + 0.1 * rng.standard_normal(200)
-    np.testing.assert_allclose(oe_simulate(THETA, u[None], ORDER)[0], _direct(THETA, u, ORDER),
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        oe_simulate(THETA, u[None], ORDER)[0], _direct(THETA, u, ORDER), rtol=0, atol=1e-12
+    )
 
 
 def test_filter_starts_at_steady_state():
@@ -97,14 +104,17 @@ def test_loop_plant_model_has_the_motor_poles():
     assert gain == pytest.approx(cfg.sensor_gain * cfg.motor.dc_gain, rel=2e-3)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(order="ARX"), "order"),
-    (dict(y=np.zeros((2, 10)), u=np.zeros((2, 11))), "y and u must have the same shape"),
-    (dict(y=np.zeros(10), u=np.zeros(10)), "y is too short"),
-    (dict(max_iter=0), "max_iter"),
-    (dict(tol=-1.0), "tol"),
-    (dict(y=np.full(500, np.nan), u=np.zeros(500)), "y contains NaN"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(order="ARX"), "order"),
+        (dict(y=np.zeros((2, 10)), u=np.zeros((2, 11))), "y and u must have the same shape"),
+        (dict(y=np.zeros(10), u=np.zeros(10)), "y is too short"),
+        (dict(max_iter=0), "max_iter"),
+        (dict(tol=-1.0), "tol"),
+        (dict(y=np.full(500, np.nan), u=np.zeros(500)), "y contains NaN"),
+    ],
+)
 def test_steiglitz_mcbride_bad_input(kwargs, match):
     y, u, _ = _records(n_runs=1, K=500)
     args = dict(y=y, u=u, order=ORDER)
@@ -144,5 +154,6 @@ def test_low_snr_falls_back_to_the_prediction_error_fit():
 
     def cost(th):
         return np.mean((y - oe_simulate(th, u, ORDER, y[..., 0]))[..., k0:] ** 2)
+
     grad = approx_fprime(m.theta, cost, 1e-7)
     assert np.max(np.abs(grad)) < 1e-2 * cost(m.theta)

@@ -48,9 +48,10 @@ PINS = _pins(ROOT / "constraints.txt")
 
 
 def _top_modules(source: str, notebook: bool = False) -> set[str]:
-    if notebook:   # cell magics and shell lines are not Python
-        source = "\n".join(ln for ln in source.splitlines()
-                           if not ln.lstrip().startswith(("%", "!")))
+    if notebook:  # cell magics and shell lines are not Python
+        source = "\n".join(
+            ln for ln in source.splitlines() if not ln.lstrip().startswith(("%", "!"))
+        )
     out = set()
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
@@ -101,12 +102,16 @@ def _module_level(source: str) -> set[str]:
 def test_the_package_needs_only_its_dependencies():
     paths = list((ROOT / "fdi_repro").glob("*.py"))
     top = _distributions(set().union(*(_module_level(p.read_text()) for p in paths)))
-    assert top <= CORE, f"imported by fdi_repro at module level but not in dependencies: {top - CORE}"
+    assert top <= CORE, (
+        f"imported by fdi_repro at module level but not in dependencies: {top - CORE}"
+    )
     # imports inside functions are optional features: they must come from a declared extra
     used = _imports(paths)
     extras = set().union(*EXTRAS.values())
-    assert used <= CORE | extras, f"imported by fdi_repro but declared nowhere: {used - CORE - extras}"
-    assert "filterpy" not in CORE                     # an oracle of the tests, not a run-time need
+    assert used <= CORE | extras, (
+        f"imported by fdi_repro but declared nowhere: {used - CORE - extras}"
+    )
+    assert "filterpy" not in CORE  # an oracle of the tests, not a run-time need
 
 
 def test_tests_and_benchmarks_need_only_the_test_extra():
@@ -135,5 +140,6 @@ def test_binder_has_what_the_chapters_import_at_the_pinned_versions():
     assert need <= set(binder), f"missing from binder/requirements.txt: {need - set(binder)}"
     assert CORE <= set(binder)
     for name, version in binder.items():
-        assert PINS.get(name) == version, \
+        assert PINS.get(name) == version, (
             f"binder pins {name}=={version}, constraints.txt {PINS.get(name)}"
+        )

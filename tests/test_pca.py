@@ -2,9 +2,8 @@
 
 import numpy as np
 import pytest
-from scipy import stats
-
 from _match import whole as _msg
+from scipy import stats
 
 from fdi_repro.pca import (
     PCAModel,
@@ -54,13 +53,13 @@ def test_recovers_correlation_eigenstructure(gaussian_fit):
     cov, mean, theta, model = gaussian_fit
     lam, vec = np.linalg.eigh(_corr(cov))
     lam, vec = lam[::-1], vec[:, ::-1]
-    assert np.min(np.diff(-lam)) > 0.1                      # well separated: test meaningful
+    assert np.min(np.diff(-lam)) > 0.1  # well separated: test meaningful
     np.testing.assert_allclose(model.eigenvalues, lam, rtol=0.05, atol=0.01)
     dots = np.abs(np.sum(model.eigenvectors * vec, axis=0))  # |cos| between true and estimated
     assert np.all(dots > 0.98), dots
     assert np.all(np.abs(model.mean - mean) < 4 * np.sqrt(np.diag(cov) / theta.shape[0]))
     np.testing.assert_allclose(model.scale, np.sqrt(np.diag(cov)), rtol=0.03)
-    assert model.eigenvalues.sum() == pytest.approx(5.0)     # trace of a correlation matrix
+    assert model.eigenvalues.sum() == pytest.approx(5.0)  # trace of a correlation matrix
 
 
 def test_eigenvectors_orthonormal_and_sign_convention(gaussian_fit):
@@ -108,17 +107,17 @@ def test_properties(gaussian_fit):
     assert model.n_samples == 20000 and model.n_components == 2
     with pytest.raises(ValueError, match=r"^assignment destination is read-only"):
         model.mean[0] = 3.0
-    with pytest.raises(AttributeError):                      # frozen dataclass
+    with pytest.raises(AttributeError):  # frozen dataclass
         model.n_components = 3
 
 
 def test_select_n_components_paper_eigenvalues():
-    lam = [3.36, 1.07, 4.3e-1, 1.39e-1, 4.06e-9]            # paper Sec. III.C
-    assert select_n_components(lam, 0.80) == 2               # paper: a = 2, ~89 %
+    lam = [3.36, 1.07, 4.3e-1, 1.39e-1, 4.06e-9]  # paper Sec. III.C
+    assert select_n_components(lam, 0.80) == 2  # paper: a = 2, ~89 %
     assert select_n_components(lam, 0.60) == 1
     assert select_n_components(lam, 0.90) == 3
     assert select_n_components(lam, 0.99) == 4
-    assert select_n_components(lam, 1.0) == 5                 # 4.06e-9 still counts for 100 %
+    assert select_n_components(lam, 1.0) == 5  # 4.06e-9 still counts for 100 %
     assert select_n_components([1.0, 1.0], 1.0) == 2
 
 
@@ -128,7 +127,7 @@ def test_percent_variance_on_constructed_data():
     rng = np.random.default_rng(7)
     f = rng.standard_normal((5000, 2))
     theta = np.repeat(f, 2, axis=1) + 0.1 * rng.standard_normal((5000, 4))
-    assert fit_pca(theta).n_components == 2                   # default 80 %
+    assert fit_pca(theta).n_components == 2  # default 80 %
     assert fit_pca(theta, variance=0.3).n_components == 1
     assert fit_pca(theta, variance=0.999).n_components == 4
     model = fit_pca(theta, n_components=3)
@@ -214,24 +213,33 @@ def test_t2_limit_mean_coverage_fixed_large_model():
 GOOD = np.random.default_rng(0).standard_normal((30, 4))
 
 
-@pytest.mark.parametrize("theta, kwargs, match", [
-    (GOOD[:2], {}, r"^theta needs at least 3 samples"),                   # n < 3
-    (np.zeros((10, 0)), {}, r"^theta needs at least one parameter"),      # m < 1
-    (GOOD[0], {}, r"^theta must have ndim in \(2,\)"),                    # 1-D
-    (np.where(np.arange(4) == 2, np.nan, GOOD), {}, r"^theta contains NaN"),
-    (np.where(np.arange(4) == 1, np.inf, GOOD), {}, r"^theta contains NaN or inf"),
-    (np.column_stack([GOOD, np.full(30, 0.7)]), {},
-     r"^theta has zero-variance \(constant\) column\(s\) \[4\]"),          # constant parameter
-    (np.column_stack([GOOD, np.zeros(30)]), {},
-     r"^theta has zero-variance \(constant\) column\(s\) \[4\]"),          # constant zero parameter
-    (GOOD, {"n_components": 0}, r"^n_components must be >= 1"),           # a < 1
-    (GOOD, {"n_components": 5}, r"^n_components must be <= m = 4"),       # a > m
-    (GOOD[:4], {"n_components": 4}, r"^n_components must be < n = 4"),    # a >= n
-    (GOOD, {"n_components": 2.0}, r"^n_components must be an integer"),   # not an int
-    (GOOD, {"variance": 0.0}, r"^variance must be in \(0, 1\]"),
-    (GOOD, {"variance": 1.5}, r"^variance must be in \(0, 1\]"),
-    (GOOD, {"variance": np.nan}, r"^variance must be in \(0, 1\]"),
-])
+@pytest.mark.parametrize(
+    "theta, kwargs, match",
+    [
+        (GOOD[:2], {}, r"^theta needs at least 3 samples"),  # n < 3
+        (np.zeros((10, 0)), {}, r"^theta needs at least one parameter"),  # m < 1
+        (GOOD[0], {}, r"^theta must have ndim in \(2,\)"),  # 1-D
+        (np.where(np.arange(4) == 2, np.nan, GOOD), {}, r"^theta contains NaN"),
+        (np.where(np.arange(4) == 1, np.inf, GOOD), {}, r"^theta contains NaN or inf"),
+        (
+            np.column_stack([GOOD, np.full(30, 0.7)]),
+            {},
+            r"^theta has zero-variance \(constant\) column\(s\) \[4\]",
+        ),  # constant parameter
+        (
+            np.column_stack([GOOD, np.zeros(30)]),
+            {},
+            r"^theta has zero-variance \(constant\) column\(s\) \[4\]",
+        ),  # constant zero parameter
+        (GOOD, {"n_components": 0}, r"^n_components must be >= 1"),  # a < 1
+        (GOOD, {"n_components": 5}, r"^n_components must be <= m = 4"),  # a > m
+        (GOOD[:4], {"n_components": 4}, r"^n_components must be < n = 4"),  # a >= n
+        (GOOD, {"n_components": 2.0}, r"^n_components must be an integer"),  # not an int
+        (GOOD, {"variance": 0.0}, r"^variance must be in \(0, 1\]"),
+        (GOOD, {"variance": 1.5}, r"^variance must be in \(0, 1\]"),
+        (GOOD, {"variance": np.nan}, r"^variance must be in \(0, 1\]"),
+    ],
+)
 def test_fit_pca_bad_inputs(theta, kwargs, match):
     with pytest.raises(ValueError, match=match):
         fit_pca(theta, **kwargs)
@@ -240,9 +248,11 @@ def test_fit_pca_bad_inputs(theta, kwargs, match):
 def test_fit_pca_zero_eigenvalue_component():
     rng = np.random.default_rng(3)
     z = rng.standard_normal((50, 2))
-    theta = np.column_stack([z, z[:, 0] + z[:, 1]])               # rank 2
+    theta = np.column_stack([z, z[:, 0] + z[:, 1]])  # rank 2
     assert fit_pca(theta).n_components <= 2
-    with pytest.raises(ValueError, match=r"^n_components = 3 retains a \(numerically\) zero eigenvalue"):
+    with pytest.raises(
+        ValueError, match=r"^n_components = 3 retains a \(numerically\) zero eigenvalue"
+    ):
         fit_pca(theta, n_components=3)
 
 
@@ -255,36 +265,51 @@ def test_model_methods_bad_inputs():
     with pytest.raises(ValueError, match=r"^scores must have last dimension a = 2"):
         model.t2_from_scores(np.zeros((3, 3)))
     with pytest.raises(ValueError, match=r"^n_components must be <= m = 4"):
-        PCAModel(mean=model.mean, scale=model.scale, eigenvalues=model.eigenvalues,
-                 eigenvectors=model.eigenvectors, n_components=7, n_samples=30)
+        PCAModel(
+            mean=model.mean,
+            scale=model.scale,
+            eigenvalues=model.eigenvalues,
+            eigenvectors=model.eigenvectors,
+            n_components=7,
+            n_samples=30,
+        )
     with pytest.raises(ValueError, match=r"^scale must have shape"):
-        PCAModel(mean=model.mean, scale=np.zeros(4), eigenvalues=model.eigenvalues,
-                 eigenvectors=model.eigenvectors, n_components=2, n_samples=30)
+        PCAModel(
+            mean=model.mean,
+            scale=np.zeros(4),
+            eigenvalues=model.eigenvalues,
+            eigenvectors=model.eigenvectors,
+            n_components=2,
+            n_samples=30,
+        )
 
 
-@pytest.mark.parametrize("func, args, match", [
-    (t2_limit, (0, 15, 0.05), r"^a must be >= 1"),
-    (t2_limit, (2, 2, 0.05), r"^n must be > a = 2"),
-    (t2_limit, (2, 15, 0.0), r"^alpha must be in \(0, 1\)"),
-    (t2_limit, (2, 15, 1.0), r"^alpha must be in \(0, 1\)"),
-    (t2_limit, (2, 15, 0.05, 0.0), r"^gain must be finite and > 0"),
-    (t2_limit, (2, 15, 0.05, -1.0), r"^gain must be finite and > 0"),
-    (t2_limit_mean, (2, 15, 0, 0.05), r"^L must be >= 1"),
-    (t2_limit_mean, (2, 1, 15, 0.05), r"^n must be > a = 2"),
-    (t2_limit_mean, (2, 15, 15, 1.5), r"^alpha must be in \(0, 1\)"),
-    (t2_limit_mean, (2, 15, 15, 0.05, np.inf), r"^gain must be finite and > 0"),
-    (t2_limit_chi2, (0, 0.05), r"^a must be >= 1"),
-    (t2_limit_chi2, (2, -0.1), r"^alpha must be in \(0, 1\)"),
-    (t2_limit_paper, (-1.0,), r"^F must be finite and > 0"),
-    (t2_limit_paper, (12.97, 0.0), r"^gain must be finite and > 0"),
-    (t2_limit_paper, (12.97, 1.2, 2, 2), r"^n must be > a = 2"),
-    (t2_limit_paper, (12.97, 1.2, 2, 15, "yes"), r"^apply_factor must be a bool"),
-    (f_table_lookup, (0.0,), r"^value must be finite and > 0"),
-    (f_table_lookup, (12.97, 0), r"^a must be >= 1"),
-    (f_table_lookup, (12.97, 2, (0.0,)), r"^alphas must be in \(0, 1\)"),
-    (f_table_lookup, (12.97, 2, (0.05,), [0]), r"^dfs must be >= 1"),
-    (f_table_lookup, (12.97, 2, (0.05,), range(2, 5), -1.0), r"^tol must be finite and > 0"),
-])
+@pytest.mark.parametrize(
+    "func, args, match",
+    [
+        (t2_limit, (0, 15, 0.05), r"^a must be >= 1"),
+        (t2_limit, (2, 2, 0.05), r"^n must be > a = 2"),
+        (t2_limit, (2, 15, 0.0), r"^alpha must be in \(0, 1\)"),
+        (t2_limit, (2, 15, 1.0), r"^alpha must be in \(0, 1\)"),
+        (t2_limit, (2, 15, 0.05, 0.0), r"^gain must be finite and > 0"),
+        (t2_limit, (2, 15, 0.05, -1.0), r"^gain must be finite and > 0"),
+        (t2_limit_mean, (2, 15, 0, 0.05), r"^L must be >= 1"),
+        (t2_limit_mean, (2, 1, 15, 0.05), r"^n must be > a = 2"),
+        (t2_limit_mean, (2, 15, 15, 1.5), r"^alpha must be in \(0, 1\)"),
+        (t2_limit_mean, (2, 15, 15, 0.05, np.inf), r"^gain must be finite and > 0"),
+        (t2_limit_chi2, (0, 0.05), r"^a must be >= 1"),
+        (t2_limit_chi2, (2, -0.1), r"^alpha must be in \(0, 1\)"),
+        (t2_limit_paper, (-1.0,), r"^F must be finite and > 0"),
+        (t2_limit_paper, (12.97, 0.0), r"^gain must be finite and > 0"),
+        (t2_limit_paper, (12.97, 1.2, 2, 2), r"^n must be > a = 2"),
+        (t2_limit_paper, (12.97, 1.2, 2, 15, "yes"), r"^apply_factor must be a bool"),
+        (f_table_lookup, (0.0,), r"^value must be finite and > 0"),
+        (f_table_lookup, (12.97, 0), r"^a must be >= 1"),
+        (f_table_lookup, (12.97, 2, (0.0,)), r"^alphas must be in \(0, 1\)"),
+        (f_table_lookup, (12.97, 2, (0.05,), [0]), r"^dfs must be >= 1"),
+        (f_table_lookup, (12.97, 2, (0.05,), range(2, 5), -1.0), r"^tol must be finite and > 0"),
+    ],
+)
 def test_threshold_bad_inputs(func, args, match):
     with pytest.raises(ValueError, match=match):
         func(*args)
@@ -293,97 +318,144 @@ def test_threshold_bad_inputs(func, args, match):
 # ---------------------------------------------------------------------- found by mutation testing
 
 
-
-
 def _hand_model(eig=(2.0, 1.0, 0.5, 0.25), a=2, n=500):
     """Identity eigenvectors, zero mean, unit scale: scores are the first ``a`` columns of theta
     and the residual components the others, so the statistics have closed forms."""
     m = len(eig)
-    return PCAModel(mean=np.zeros(m), scale=np.ones(m), eigenvalues=np.array(eig),
-                    eigenvectors=np.eye(m), n_components=a, n_samples=n)
+    return PCAModel(
+        mean=np.zeros(m),
+        scale=np.ones(m),
+        eigenvalues=np.array(eig),
+        eigenvectors=np.eye(m),
+        n_components=a,
+        n_samples=n,
+    )
 
 
 def test_model_fields_are_read_only_float_copies_of_the_input():
     mean = np.array([1.0, 2.0])
-    model = PCAModel(mean=mean, scale=[1, 2], eigenvalues=[1.5, 0.5],
-                     eigenvectors=[[1, 0], [0, 1]], n_components=np.int64(1),
-                     n_samples=np.int64(3))
-    mean[0] = 99.0                                   # the caller's array stays writable ...
-    assert model.mean[0] == 1.0                      # ... and is not the model's
+    model = PCAModel(
+        mean=mean,
+        scale=[1, 2],
+        eigenvalues=[1.5, 0.5],
+        eigenvectors=[[1, 0], [0, 1]],
+        n_components=np.int64(1),
+        n_samples=np.int64(3),
+    )
+    mean[0] = 99.0  # the caller's array stays writable ...
+    assert model.mean[0] == 1.0  # ... and is not the model's
     for name in ("mean", "scale", "eigenvalues", "eigenvectors"):
         arr = getattr(model, name)
         assert arr.dtype == float and not arr.flags.writeable, name
     assert type(model.n_components) is int and type(model.n_samples) is int
-    assert model.n_samples == 3                      # n = a + 1 is enough
+    assert model.n_samples == 3  # n = a + 1 is enough
     np.testing.assert_array_equal(model.standardize([3.0, 6.0]), [2.0, 2.0])
-    np.testing.assert_array_equal(model.transform([3.0, 6.0]), [2.0])   # one vector (1-D)
-    one = PCAModel(mean=[0.0], scale=[1.0], eigenvalues=[1.0], eigenvectors=[[1.0]],
-                   n_components=1, n_samples=2)      # m = 1
+    np.testing.assert_array_equal(model.transform([3.0, 6.0]), [2.0])  # one vector (1-D)
+    one = PCAModel(
+        mean=[0.0],
+        scale=[1.0],
+        eigenvalues=[1.0],
+        eigenvectors=[[1.0]],
+        n_components=1,
+        n_samples=2,
+    )  # m = 1
     assert one.t2([2.0]) == 4.0
     # equal eigenvalues and a trailing zero one are allowed (a = 1 does not retain it)
-    PCAModel(mean=[0, 0], scale=[1, 1], eigenvalues=[1.0, 1.0], eigenvectors=np.eye(2),
-             n_components=2, n_samples=3)
-    PCAModel(mean=[0, 0], scale=[1, 1], eigenvalues=[2.0, 0.0], eigenvectors=np.eye(2),
-             n_components=1, n_samples=3)
+    PCAModel(
+        mean=[0, 0],
+        scale=[1, 1],
+        eigenvalues=[1.0, 1.0],
+        eigenvectors=np.eye(2),
+        n_components=2,
+        n_samples=3,
+    )
+    PCAModel(
+        mean=[0, 0],
+        scale=[1, 1],
+        eigenvalues=[2.0, 0.0],
+        eigenvectors=np.eye(2),
+        n_components=1,
+        n_samples=3,
+    )
 
 
-@pytest.mark.parametrize("kwargs, text", [
-    (dict(mean=[]), "mean must have at least one element"),
-    (dict(mean=[[0.0, 0.0]]), "mean must have ndim in (1,), got shape (1, 2)"),
-    (dict(mean=[np.nan, 0.0]), "mean contains NaN or inf"),
-    (dict(scale=[[1.0, 1.0]]), "scale must have ndim in (1,), got shape (1, 2)"),
-    (dict(scale=[1.0, np.inf]), "scale contains NaN or inf"),
-    (dict(scale=[1.0, 0.0]), "scale must have shape (2,) and be > 0"),
-    (dict(eigenvalues=[[2.0, 1.0]]), "eigenvalues must have ndim in (1,), got shape (1, 2)"),
-    (dict(eigenvalues=[2.0, np.nan]), "eigenvalues contains NaN or inf"),
-    (dict(eigenvalues=[2.0, -1.0]), "eigenvalues must have shape (2,), be >= 0 and descending"),
-    (dict(eigenvalues=[1.0, 1.5]), "eigenvalues must have shape (2,), be >= 0 and descending"),
-    (dict(eigenvalues=[1.0, 1.0, 0.5]), "eigenvalues must have shape (2,), be >= 0 and descending"),
-    (dict(eigenvectors=[1.0, 0.0]), "eigenvectors must have ndim in (2,), got shape (2,)"),
-    (dict(eigenvectors=[[np.nan, 0.0], [0.0, 1.0]]), "eigenvectors contains NaN or inf"),
-    (dict(eigenvectors=np.eye(3)), "eigenvectors must have shape (2, 2), got (3, 3)"),
-    (dict(n_components=0), "n_components must be >= 1, got 0"),
-    (dict(n_components=1.0), "n_components must be an integer, got 1.0"),
-    (dict(eigenvalues=[2.0, 0.0], n_components=2),
-     "n_components = 2 retains a zero eigenvalue (lambda_2 = 0.0); "
-     "the T^2 statistic would divide by zero"),
-    (dict(n_samples=2), "n_samples must be >= 3, got 2"),
-    (dict(n_samples=3.0), "n_samples must be an integer, got 3.0"),
-])
+@pytest.mark.parametrize(
+    "kwargs, text",
+    [
+        (dict(mean=[]), "mean must have at least one element"),
+        (dict(mean=[[0.0, 0.0]]), "mean must have ndim in (1,), got shape (1, 2)"),
+        (dict(mean=[np.nan, 0.0]), "mean contains NaN or inf"),
+        (dict(scale=[[1.0, 1.0]]), "scale must have ndim in (1,), got shape (1, 2)"),
+        (dict(scale=[1.0, np.inf]), "scale contains NaN or inf"),
+        (dict(scale=[1.0, 0.0]), "scale must have shape (2,) and be > 0"),
+        (dict(eigenvalues=[[2.0, 1.0]]), "eigenvalues must have ndim in (1,), got shape (1, 2)"),
+        (dict(eigenvalues=[2.0, np.nan]), "eigenvalues contains NaN or inf"),
+        (dict(eigenvalues=[2.0, -1.0]), "eigenvalues must have shape (2,), be >= 0 and descending"),
+        (dict(eigenvalues=[1.0, 1.5]), "eigenvalues must have shape (2,), be >= 0 and descending"),
+        (
+            dict(eigenvalues=[1.0, 1.0, 0.5]),
+            "eigenvalues must have shape (2,), be >= 0 and descending",
+        ),
+        (dict(eigenvectors=[1.0, 0.0]), "eigenvectors must have ndim in (2,), got shape (2,)"),
+        (dict(eigenvectors=[[np.nan, 0.0], [0.0, 1.0]]), "eigenvectors contains NaN or inf"),
+        (dict(eigenvectors=np.eye(3)), "eigenvectors must have shape (2, 2), got (3, 3)"),
+        (dict(n_components=0), "n_components must be >= 1, got 0"),
+        (dict(n_components=1.0), "n_components must be an integer, got 1.0"),
+        (
+            dict(eigenvalues=[2.0, 0.0], n_components=2),
+            "n_components = 2 retains a zero eigenvalue (lambda_2 = 0.0); "
+            "the T^2 statistic would divide by zero",
+        ),
+        (dict(n_samples=2), "n_samples must be >= 3, got 2"),
+        (dict(n_samples=3.0), "n_samples must be an integer, got 3.0"),
+    ],
+)
 def test_pca_model_refuses_by_name(kwargs, text):
-    args = dict(mean=[0.0, 0.0], scale=[1.0, 1.0], eigenvalues=[2.0, 1.0],
-                eigenvectors=np.eye(2), n_components=2, n_samples=3) | kwargs
+    args = (
+        dict(
+            mean=[0.0, 0.0],
+            scale=[1.0, 1.0],
+            eigenvalues=[2.0, 1.0],
+            eigenvectors=np.eye(2),
+            n_components=2,
+            n_samples=3,
+        )
+        | kwargs
+    )
     with pytest.raises(ValueError, match=_msg(text)):
         PCAModel(**args)
 
 
 def test_model_methods_messages():
     model = _hand_model()
-    with pytest.raises(ValueError,
-                       match=_msg("theta must have last dimension m = 4, got shape ()")):
+    with pytest.raises(
+        ValueError, match=_msg("theta must have last dimension m = 4, got shape ()")
+    ):
         model.standardize(1.0)
     with pytest.raises(ValueError, match=_msg("scores contains NaN or inf")):
         model.t2_from_scores([np.nan, 0.0])
-    assert model.t2_from_scores([2.0, 1.0]) == 3.0     # 4/2 + 1/1: a float for one vector
+    assert model.t2_from_scores([2.0, 1.0]) == 3.0  # 4/2 + 1/1: a float for one vector
 
 
 def test_select_n_components_edges():
     lam = [3.36, 1.07, 4.3e-1, 1.39e-1, 4.06e-9]
-    assert select_n_components(lam) == 2                 # the default is the paper's 80 %
-    assert select_n_components([1.0, 1.0], 0.5) == 1      # exactly 50 % meets ">= 50 %"
+    assert select_n_components(lam) == 2  # the default is the paper's 80 %
+    assert select_n_components([1.0, 1.0], 0.5) == 1  # exactly 50 % meets ">= 50 %"
     assert select_n_components([1.0]) == 1
-    assert select_n_components([2.0, 0.0], 0.9) == 1      # a zero eigenvalue is allowed
-    assert select_n_components([0.5, 0.25], 0.9) == 2     # a total below 1 is fine
+    assert select_n_components([2.0, 0.0], 0.9) == 1  # a zero eigenvalue is allowed
+    assert select_n_components([0.5, 0.25], 0.9) == 2  # a total below 1 is fine
     assert select_n_components([1.0, 1.0], 1.0) == 2
     bad = "eigenvalues must be >= 0, descending and not all zero"
     for eig in ([0.0, 0.0], [1.0, -0.1], [0.5, 1.0], [1.0, 2.5]):
         with pytest.raises(ValueError, match=_msg(bad)):
             select_n_components(eig)
-    with pytest.raises(ValueError, match=_msg(
-            "eigenvalues is too short: needs at least 1 samples, got 0")):
+    with pytest.raises(
+        ValueError, match=_msg("eigenvalues is too short: needs at least 1 samples, got 0")
+    ):
         select_n_components([])
-    with pytest.raises(ValueError,
-                       match=_msg("eigenvalues must have ndim in (1,), got shape (1, 2)")):
+    with pytest.raises(
+        ValueError, match=_msg("eigenvalues must have ndim in (1,), got shape (1, 2)")
+    ):
         select_n_components([[1.0, 0.5]])
     with pytest.raises(ValueError, match=_msg("eigenvalues contains NaN or inf")):
         select_n_components([1.0, np.nan])
@@ -393,8 +465,8 @@ def test_select_n_components_edges():
 
 def test_fit_pca_edges():
     rng = np.random.default_rng(11)
-    assert fit_pca(rng.standard_normal((3, 2)), n_components=1).n_samples == 3   # n = 3
-    assert fit_pca(rng.standard_normal((20, 1))).n_components == 1                # m = 1
+    assert fit_pca(rng.standard_normal((3, 2)), n_components=1).n_samples == 3  # n = 3
+    assert fit_pca(rng.standard_normal((20, 1))).n_components == 1  # m = 1
     # fewer samples than parameters: the full V is still (m, m)
     wide = fit_pca(rng.standard_normal((4, 6)), n_components=2)
     assert wide.eigenvectors.shape == (6, 6)
@@ -404,18 +476,26 @@ def test_fit_pca_edges():
     np.testing.assert_array_equal(fit_pca(x, n_components=1).scale[0], 1.0)
     # a column that varies only at round-off level relative to its mean counts as constant
     near = np.column_stack([rng.standard_normal(50), 1e6 + 1e-7 * rng.standard_normal(50)])
-    with pytest.raises(ValueError, match=_msg(
+    with pytest.raises(
+        ValueError,
+        match=_msg(
             "theta has zero-variance (constant) column(s) [1]: the scaling of eq. (4) divides "
-            "by the standard deviation; drop the constant parameter(s)")):
+            "by the standard deviation; drop the constant parameter(s)"
+        ),
+    ):
         fit_pca(near)
     # lambda_3 ~ 1e-15: below m eps lambda_1 (1.3e-15), so numerically zero
     z = rng.standard_normal((1000, 2))
     th = np.column_stack([z, z[:, 0] + z[:, 1] + 6.4e-8 * rng.standard_normal(1000)])
     lam3 = fit_pca(th, n_components=2).eigenvalues[2]
     assert 7e-16 < lam3 < 1.3e-15
-    with pytest.raises(ValueError, match=_msg(
+    with pytest.raises(
+        ValueError,
+        match=_msg(
             f"n_components = 3 retains a (numerically) zero eigenvalue lambda_3 = {lam3:.3g}; "
-            "choose fewer components")):
+            "choose fewer components"
+        ),
+    ):
         fit_pca(th, n_components=3)
     with pytest.raises(ValueError, match=_msg("variance must be in (0, 1], got 0.0")):
         fit_pca(th, variance=0.0)
@@ -445,8 +525,9 @@ def test_q_limit_equal_residual_eigenvalues_is_wilson_hilferty():
         assert q == pytest.approx(lam * _wilson_hilferty(k, alpha), rel=1e-12)
         # ... itself within a few % of the exact quantile (worst for one degree of freedom)
         assert q == pytest.approx(lam * stats.chi2.ppf(1 - alpha, k), rel=0.03 if k > 1 else 0.05)
-        assert q_limit_jackson_mudholkar(eig, 2, alpha, gain=1.5) == pytest.approx(1.5 * q,
-                                                                                   rel=1e-14)
+        assert q_limit_jackson_mudholkar(eig, 2, alpha, gain=1.5) == pytest.approx(
+            1.5 * q, rel=1e-14
+        )
 
 
 def test_q_limit_unequal_residual_eigenvalues_against_monte_carlo():
@@ -454,21 +535,24 @@ def test_q_limit_unequal_residual_eigenvalues_against_monte_carlo():
     res = np.array([1.0, 0.5, 0.1])
     q_mc = np.quantile((rng.standard_normal((400_000, 3)) ** 2) @ res, 0.99)
     q = q_limit_jackson_mudholkar(np.r_[4.0, 2.0, res], 2, 0.01)
-    assert q == pytest.approx(q_mc, rel=0.06)          # an approximation: 4.5 % high here
+    assert q == pytest.approx(q_mc, rel=0.06)  # an approximation: 4.5 % high here
     # a zero residual eigenvalue does not count
     assert q_limit_jackson_mudholkar([4.0, 2.0, 1.0, 0.5, 0.1, 0.0], 2, 0.01) == pytest.approx(q)
 
 
-@pytest.mark.parametrize("args, text", [
-    (([[3.0, 1.0, 0.5]], 1, 0.01), "eigenvalues must be a finite, non-negative 1-D array"),
-    (([3.0, np.nan, 0.5], 1, 0.01), "eigenvalues must be a finite, non-negative 1-D array"),
-    (([3.0, 1.0, -0.5], 1, 0.01), "eigenvalues must be a finite, non-negative 1-D array"),
-    (([3.0, 1.0, 0.5], 0, 0.01), "a must be >= 1, got 0"),
-    (([3.0, 1.0, 0.5], 3, 0.01), "a must be < m = 3 (no residual space), got 3"),
-    (([3.0, 1.0, 0.5], 1, 1.0), "alpha must be in (0, 1), got 1.0"),
-    (([3.0, 1.0, 0.5], 1, 0.01, 0.0), "gain must be finite and > 0, got 0.0"),
-    (([3.0, 0.0, 0.0], 1, 0.01), "eigenvalues: the residual eigenvalues are all zero"),
-])
+@pytest.mark.parametrize(
+    "args, text",
+    [
+        (([[3.0, 1.0, 0.5]], 1, 0.01), "eigenvalues must be a finite, non-negative 1-D array"),
+        (([3.0, np.nan, 0.5], 1, 0.01), "eigenvalues must be a finite, non-negative 1-D array"),
+        (([3.0, 1.0, -0.5], 1, 0.01), "eigenvalues must be a finite, non-negative 1-D array"),
+        (([3.0, 1.0, 0.5], 0, 0.01), "a must be >= 1, got 0"),
+        (([3.0, 1.0, 0.5], 3, 0.01), "a must be < m = 3 (no residual space), got 3"),
+        (([3.0, 1.0, 0.5], 1, 1.0), "alpha must be in (0, 1), got 1.0"),
+        (([3.0, 1.0, 0.5], 1, 0.01, 0.0), "gain must be finite and > 0, got 0.0"),
+        (([3.0, 0.0, 0.0], 1, 0.01), "eigenvalues: the residual eigenvalues are all zero"),
+    ],
+)
 def test_q_limit_refuses_by_name(args, text):
     with pytest.raises(ValueError, match=_msg(text)):
         q_limit_jackson_mudholkar(*args)
@@ -477,7 +561,7 @@ def test_q_limit_refuses_by_name(args, text):
 def test_spe_is_the_energy_of_the_residual_components(gaussian_fit):
     theta, model = gaussian_fit[2][:200], gaussian_fit[3]
     x = (theta - model.mean) / model.scale
-    want = np.sum((x @ model.eigenvectors[:, 2:]) ** 2, axis=1)     # orthogonality of V
+    want = np.sum((x @ model.eigenvectors[:, 2:]) ** 2, axis=1)  # orthogonality of V
     np.testing.assert_allclose(spe(model, theta), want, rtol=1e-10)
     inside = model.mean + model.scale * (model.loadings @ [1.5, -0.7])  # in the retained plane
     assert spe(model, inside) == pytest.approx(0.0, abs=1e-20)
@@ -487,7 +571,7 @@ def test_spe_is_the_energy_of_the_residual_components(gaussian_fit):
 def _ar1(rng, rho, n, c=1):
     e = rng.standard_normal((n, c))
     x = np.empty((n, c))
-    x[0] = e[0] / np.sqrt(1 - rho ** 2)
+    x[0] = e[0] / np.sqrt(1 - rho**2)
     for k in range(1, n):
         x[k] = rho * x[k - 1] + e[k]
     return x
@@ -499,29 +583,35 @@ def test_window_variance_factors_closed_forms():
     for rho, L in [(0.9, 5), (0.5, 3), (0.0, 15)]:
         c = window_variance_factors(_ar1(rng, rho, 100_000, 2), L)
         h = np.arange(1, L)
-        want = (1 + 2 * np.sum((1 - h / L) * rho ** h)) / L
+        want = (1 + 2 * np.sum((1 - h / L) * rho**h)) / L
         np.testing.assert_allclose(c, want, rtol=0.04)
     # a period-2 series: every 3-mean is +-1/3 (factor 1/9); every 2-mean is 0 (clipped at 1e-12)
     alt = np.tile([1.0, -1.0], 100_000)[:, None]
     np.testing.assert_allclose(window_variance_factors(alt, 3), [1 / 9], rtol=1e-9)
     np.testing.assert_array_equal(window_variance_factors(alt, 2), [1e-12])
-    np.testing.assert_array_equal(window_variance_factors(alt, 1), [1.0])    # L = 1: one sample
-    assert window_variance_factors(np.c_[alt, 5.0 + alt[::-1]], 3).shape == (2,)   # per column
+    np.testing.assert_array_equal(window_variance_factors(alt, 1), [1.0])  # L = 1: one sample
+    assert window_variance_factors(np.c_[alt, 5.0 + alt[::-1]], 3).shape == (2,)  # per column
 
 
-@pytest.mark.parametrize("series, L, text", [
-    (np.arange(10.0), 2, "series must have ndim in (2,), got shape (10,)"),
-    (np.full((10, 1), np.nan), 2, "series contains NaN or inf"),
-    (np.arange(10.0)[:, None], 0, "L must be >= 1, got 0"),
-    (np.arange(10.0)[:, None], 1.5, "L must be an integer, got 1.5"),
-    (np.arange(10.0)[:, None], 5, "series is too short: 10 samples for a window of 5"),
-    (np.c_[np.arange(12.0), np.ones(12)], 2,
-     "series has a constant column: no autocorrelation to estimate"),
-])
+@pytest.mark.parametrize(
+    "series, L, text",
+    [
+        (np.arange(10.0), 2, "series must have ndim in (2,), got shape (10,)"),
+        (np.full((10, 1), np.nan), 2, "series contains NaN or inf"),
+        (np.arange(10.0)[:, None], 0, "L must be >= 1, got 0"),
+        (np.arange(10.0)[:, None], 1.5, "L must be an integer, got 1.5"),
+        (np.arange(10.0)[:, None], 5, "series is too short: 10 samples for a window of 5"),
+        (
+            np.c_[np.arange(12.0), np.ones(12)],
+            2,
+            "series has a constant column: no autocorrelation to estimate",
+        ),
+    ],
+)
 def test_window_variance_factors_refuses_by_name(series, L, text):
     with pytest.raises(ValueError, match=_msg(text)):
         window_variance_factors(series, L)
-    assert window_variance_factors(np.arange(11.0)[:, None], 5).shape == (1,)   # n = 2L + 1
+    assert window_variance_factors(np.arange(11.0)[:, None], 5).shape == (1,)  # n = 2L + 1
 
 
 def test_t2_limit_window_satterthwaite():
@@ -540,10 +630,12 @@ def test_t2_limit_window_satterthwaite():
     z2 = rng.standard_normal((400_000, 2)) ** 2
     q_mc = np.quantile(z2 @ c, 0.95)
     assert t2_limit_window(model, series, 5, 0.05) == pytest.approx(q_mc, rel=0.03)
-    for args, text in [((1, series, 5, 0.05), "model must be a PCAModel, got int"),
-                       ((model, series, 0, 0.05), "L must be >= 1, got 0"),
-                       ((model, series, 5, 0.0), "alpha must be in (0, 1), got 0.0"),
-                       ((model, series, 5, 0.05, -1.0), "gain must be finite and > 0, got -1.0")]:
+    for args, text in [
+        ((1, series, 5, 0.05), "model must be a PCAModel, got int"),
+        ((model, series, 0, 0.05), "L must be >= 1, got 0"),
+        ((model, series, 5, 0.0), "alpha must be in (0, 1), got 0.0"),
+        ((model, series, 5, 0.05, -1.0), "gain must be finite and > 0, got -1.0"),
+    ]:
         with pytest.raises(ValueError, match=_msg(text)):
             t2_limit_window(*args)
 
@@ -551,10 +643,11 @@ def test_t2_limit_window_satterthwaite():
 def test_q_limit_window_scales_each_residual_eigenvalue_by_its_factor():
     rng = np.random.default_rng(10)
     model = _hand_model(eig=(2.0, 1.0, 0.5, 0.25))
-    series = np.c_[rng.standard_normal((50_000, 2)), _ar1(rng, 0.9, 50_000),
-                   rng.standard_normal((50_000, 1))]
-    c = window_variance_factors(series[:, 2:], 15)            # residual components 3 and 4
-    assert c[0] > 5 * c[1]                                    # very different factors
+    series = np.c_[
+        rng.standard_normal((50_000, 2)), _ar1(rng, 0.9, 50_000), rng.standard_normal((50_000, 1))
+    ]
+    c = window_variance_factors(series[:, 2:], 15)  # residual components 3 and 4
+    assert c[0] > 5 * c[1]  # very different factors
     want = q_limit_jackson_mudholkar([2.0, 1.0, 0.5 * c[0], 0.25 * c[1]], 2, 0.01, 1.1)
     assert q_limit_window(model, series, 15, 0.01, 1.1) == pytest.approx(want, rel=1e-12)
     with pytest.raises(ValueError, match=_msg("model must be a PCAModel, got str")):
@@ -569,7 +662,7 @@ def test_q_limit_window_scales_each_residual_eigenvalue_by_its_factor():
 def test_window_factor_never_exceeds_one_sample():
     # a smooth bump hardly changes within a window: the factor is close to 1 and never above it
     t = np.linspace(-1, 1, 161)
-    c = window_variance_factors(np.exp(-(t / 0.3) ** 2)[:, None], 5)
+    c = window_variance_factors(np.exp(-((t / 0.3) ** 2))[:, None], 5)
     assert 0.99 < c[0] <= 1.0
 
 

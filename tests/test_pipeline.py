@@ -7,8 +7,14 @@ from _latch_oracle import latch_oracle as _latch_oracle
 
 from fdi_repro.arx import ARXOrder, regressor_matrix
 from fdi_repro.diagnosis import DiagnosisConfig, diagnose, threshold, train_nominal
-from fdi_repro.experiments import (DEFAULT_SEED, FAULT_TIME, experiment_config, run_experiments,
-                                   setup, summarize)
+from fdi_repro.experiments import (
+    DEFAULT_SEED,
+    FAULT_TIME,
+    experiment_config,
+    run_experiments,
+    setup,
+    summarize,
+)
 from fdi_repro.influence import fit_theta, influence_matrix, influence_study
 from fdi_repro.isolation import InfluenceMatrix
 from fdi_repro.plant import motor_tf
@@ -37,7 +43,7 @@ def _closed_loop_arx(cfg: LoopConfig):
     """
     Gd = control.c2d(motor_tf(cfg.motor), cfg.Ts, "zoh")
     num, den = (np.ravel(v[0][0]) for v in control.tfdata(Gd))
-    num = num[np.argmax(np.abs(num) > 1e-12 * np.abs(num).max()):]   # drop a zero z^2 term
+    num = num[np.argmax(np.abs(num) > 1e-12 * np.abs(num).max()) :]  # drop a zero z^2 term
     c = cfg.controller
     ki = c.Kp * cfg.Ts / c.Ti
     NL = cfg.sensor_gain * cfg.actuator_gain * np.polymul([c.Kp, ki - c.Kp], num)
@@ -80,22 +86,23 @@ def test_central_influence_is_the_derivative_of_the_closed_form(noise_free):
             assert err < 1e-7
         else:
             # theta is not linear in R: central difference, O(h^2) relative error
-            assert 1e-5 < err < 3 * h ** 2
+            assert 1e-5 < err < 3 * h**2
 
 
 def test_secant_is_the_closed_form_chord_and_central_approximates_it(noise_free):
     base, theta, order = noise_free
-    st = influence_study(base, ("R", "Kp"), factors=(1.5,), order=order, duration=600.0,
-                         seeds=(1,))
+    st = influence_study(base, ("R", "Kp"), factors=(1.5,), order=order, duration=600.0, seeds=(1,))
     chord = (_closed_loop_arx(base.scaled("R", 1.5))[0] - theta) / 0.5
     np.testing.assert_allclose(st.secant["1.5"].column("R"), chord, atol=1e-8)
-    np.testing.assert_allclose(st.secant["1.5"].column("Kp"),
-                               (_closed_loop_arx(base.scaled("Kp", 1.5))[0] - theta) / 0.5,
-                               atol=1e-8)
+    np.testing.assert_allclose(
+        st.secant["1.5"].column("Kp"),
+        (_closed_loop_arx(base.scaled("Kp", 1.5))[0] - theta) / 0.5,
+        atol=1e-8,
+    )
     # the derivative is a fair first-order prediction of the 50 % change (within 30 deg)
     assert st.angle_central_secant("R", 1.5) < 30.0
     assert 0.3 < st.norm_ratio("R", 1.5) < 3.0
-    assert st.angle_central_secant("Kp", 1.5) < 1e-4      # linear in Kp: chord = derivative
+    assert st.angle_central_secant("Kp", 1.5) < 1e-4  # linear in Kp: chord = derivative
 
 
 def test_influence_bad_inputs():
@@ -153,7 +160,7 @@ def _oracle_fi(dtheta, Omega):
     U = Omega / np.linalg.norm(Omega, axis=0)
     cos = (dtheta / np.linalg.norm(dtheta, axis=-1, keepdims=True)) @ U
     ang = np.degrees(np.arccos(np.clip(cos, -1, 1)))
-    both = np.concatenate([ang, 180.0 - ang], axis=-1)         # +1, +2, ..., -1, -2, ...
+    both = np.concatenate([ang, 180.0 - ang], axis=-1)  # +1, +2, ..., -1, -2, ...
     best = np.argmin(both, axis=-1)
     p = Omega.shape[1]
     return np.where(best < p, best + 1, -(best - p + 1))
@@ -175,7 +182,7 @@ def test_f1b_isolation_outcome_and_its_comparison_status(paper_runs):
     sm = summarize(res, 2)
     assert (sm.isolated_parameter, sm.isolated_sign) == ("Kp", 1)
     assert sm.correct_fraction == pytest.approx(np.mean(fi == -1))
-    assert 100.0 < sm.isolation_after_detection_s < 300.0     # R- only briefly, late
+    assert 100.0 < sm.isolation_after_detection_s < 300.0  # R- only briefly, late
     # the comparison table of the same run says so
     rows = {r.quantity: r for r in comparison(reproduce())}
     row = rows["F1b: isolated as R- within 1 s of detection"]
@@ -229,15 +236,19 @@ def test_same_run_training_uses_the_nominal_region_of_the_diagnosed_runs(paper_s
     s = setup(diagnosis=DiagnosisConfig(training="same-run"))
     res = run_experiments(["nominal", "F1a", "F1b"], [7, 8, 9], s)
     nom = res.nominal
-    k0, k1, m = 120, 2520, 5                                  # 40-840 s
+    k0, k1, m = 120, 2520, 5  # 40-840 s
     assert nom.samples.shape == (3 * 2400, m)
     # pooled in run order; the diagnosis RLS is the training RLS up to each run's first onset
     # (seed 9 has one at the first full window, 134: it feeds back and the two part)
     for i in range(3):
         on = np.flatnonzero(res.onset[i])
         end = min(k1, on[0] + 1) if on.size else k1
-        np.testing.assert_allclose(nom.samples[i * 2400:(i + 1) * 2400][:end - k0],
-                                   res.theta[i, k0:end], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(
+            nom.samples[i * 2400 : (i + 1) * 2400][: end - k0],
+            res.theta[i, k0:end],
+            rtol=1e-12,
+            atol=1e-15,
+        )
     assert np.flatnonzero(res.onset[0]).size == 0 and np.flatnonzero(res.onset[1])[0] > k1
     # eq. (5) by numpy: eigenvalues of the correlation matrix of the pooled samples
     eig = np.linalg.eigvalsh(np.corrcoef(nom.samples.T))[::-1]
@@ -247,7 +258,7 @@ def test_same_run_training_uses_the_nominal_region_of_the_diagnosed_runs(paper_s
     np.testing.assert_array_equal(res.imx.theta_nom, nom.theta_nom)
     assert np.abs(nom.theta_nom - paper_setup.nominal.theta_nom).max() > 1e-3
     np.testing.assert_array_equal(res.imx.Omega, paper_setup.imx.Omega)
-    assert nom.limit == paper_setup.nominal.limit             # paper mode: depends on L only
+    assert nom.limit == paper_setup.nominal.limit  # paper mode: depends on L only
 
 
 # --------------------------------------------------------------------- re-alarming on-line
@@ -285,7 +296,7 @@ def test_other_sampling_periods_through_simulation_and_diagnosis(Ts):
     sched = ForgettingSchedule(Ts=Ts)
     cfg = DiagnosisConfig(forgetting=sched)
     s = setup(loop, cfg)
-    assert s.nominal.samples.shape == (round(800.0 / Ts), 5)   # 40-840 s at this Ts
+    assert s.nominal.samples.shape == (round(800.0 / Ts), 5)  # 40-840 s at this Ts
     res = run_experiments(["F1b"], [DEFAULT_SEED], s)
     rec = res.record
     K = rec.y.shape[1]
@@ -303,11 +314,17 @@ def test_other_sampling_periods_through_simulation_and_diagnosis(Ts):
     order = cfg.order
     kf_mask = np.zeros_like(res.onset)
     kf_mask[:, 1:] = res.onset[:, :-1]
-    off = rls(regressor_matrix(rec.y, rec.r, order), rec.y, forgetting=sched,
-              start=order.start, detections=kf_mask)
+    off = rls(
+        regressor_matrix(rec.y, rec.r, order),
+        rec.y,
+        forgetting=sched,
+        start=order.start,
+        detections=kf_mask,
+    )
     np.testing.assert_allclose(res.theta, off.theta, rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(off.lam[0, order.start:],
-                               _paper_lambda(Ts, K, kf_mask[0])[order.start:], rtol=1e-12)
+    np.testing.assert_allclose(
+        off.lam[0, order.start :], _paper_lambda(Ts, K, kf_mask[0])[order.start :], rtol=1e-12
+    )
     # the period is given once: the default schedule takes the loop's; an explicit other is refused
     assert DiagnosisConfig().schedule_for(Ts).Ts == Ts
     with pytest.raises(ValueError, match=r"^forgetting\.Ts = 0\.3333333333333333 differs"):

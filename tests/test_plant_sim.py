@@ -1,5 +1,9 @@
 """Plant, ZOH and the hybrid closed-loop simulator against independent oracles."""
 
+from dataclasses import dataclass
+from dataclasses import fields as _fields
+from dataclasses import replace as _replace
+
 import control
 import numpy as np
 import pytest
@@ -42,8 +46,11 @@ def _ivp_reference(rec, cfg):
         ua = cfg.actuator_gain * (u[k - d] if k - d >= 0 else u_ss)
         motor = cfg.at_step(k).motor
         A, B, _ = motor_state_space(motor)
-        sol = solve_ivp(lambda t, z: A @ z + B * ua, (0, Ts), x, method="DOP853",
-                        rtol=1e-12, atol=1e-14)
+
+        def f(t, z, A=A, B=B, ua=ua):
+            return A @ z + B * ua
+
+        sol = solve_ivp(f, (0, Ts), x, method="DOP853", rtol=1e-12, atol=1e-14)
         x = sol.y[:, -1]
         xs.append(x.copy())
     return np.array(xs)
@@ -77,8 +84,12 @@ def test_steady_start_is_an_equilibrium():
 
 def test_batched_equals_one_at_a_time():
     base = LoopConfig(duration=60.0)
-    cfgs = [base, base.with_fault("R", 1.5, 20.0), base.with_fault("Kp", 0.6, 30.0),
-            base.scaled("J", 1.2)]
+    cfgs = [
+        base,
+        base.with_fault("R", 1.5, 20.0),
+        base.with_fault("Kp", 0.6, 30.0),
+        base.scaled("J", 1.2),
+    ]
     seeds = [5, 6, 7, 8]
     batch = simulate(cfgs, seeds)
     for i, (c, s) in enumerate(zip(cfgs, seeds)):
@@ -113,8 +124,16 @@ def _windup_run(scheme):
     state = np.array([0.5])
     integ = []
     for _ in range(3000):  # a large error the saturated actuator can never remove
-        pi_step(np.array([0.8]), state, ctrl.Kp, ctrl.Kp * cfg.Ts / ctrl.Ti,
-                cfg.Ts / ctrl.tracking_time, ctrl.u_min, ctrl.u_max, scheme)
+        pi_step(
+            np.array([0.8]),
+            state,
+            ctrl.Kp,
+            ctrl.Kp * cfg.Ts / ctrl.Ti,
+            cfg.Ts / ctrl.tracking_time,
+            ctrl.u_min,
+            ctrl.u_max,
+            scheme,
+        )
         integ.append(state[0])
     return np.array(integ)
 
@@ -130,22 +149,39 @@ def test_antiwindup_keeps_integrator_bounded_where_naive_pi_winds_up():
 def test_pi_step_unsaturated_is_textbook_pi():
     e = np.array([0.01, -0.02])
     integ = np.array([0.5, 0.4])
-    u, integ2 = pi_step(e, integ.copy(), np.array([2.0, 2.0]), np.array([0.1, 0.1]), 0.05, 0, 1,
-                        "back-calculation")
+    u, integ2 = pi_step(
+        e, integ.copy(), np.array([2.0, 2.0]), np.array([0.1, 0.1]), 0.05, 0, 1, "back-calculation"
+    )
     np.testing.assert_allclose(u, 2.0 * e + [0.5, 0.4])
     np.testing.assert_allclose(integ2, [0.5, 0.4] + 0.1 * e)
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    (dict(R=0.0), "R"), (dict(L=-1.0), "L"), (dict(J=float("nan")), "J"), (dict(Km=float("inf")), "Km")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(R=0.0), "R"),
+        (dict(L=-1.0), "L"),
+        (dict(J=float("nan")), "J"),
+        (dict(Km=float("inf")), "Km"),
+    ],
+)
 def test_bad_motor_parameters(kwargs, name):
     with pytest.raises(ValueError, match=rf"^{name} must be finite and > 0"):
         DCMotor(**kwargs)
 
 
-@pytest.mark.parametrize("kwargs, name", [
-    (dict(Ts=0.0), "Ts"), (dict(Ts=-1.0), "Ts"), (dict(delay=-1), "delay"), (dict(delay=1.5), "delay"),
-    (dict(noise_var=-1e-7), "noise_var"), (dict(duration=0.1), "duration"), (dict(initial="x"), "initial")])
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(Ts=0.0), "Ts"),
+        (dict(Ts=-1.0), "Ts"),
+        (dict(delay=-1), "delay"),
+        (dict(delay=1.5), "delay"),
+        (dict(noise_var=-1e-7), "noise_var"),
+        (dict(duration=0.1), "duration"),
+        (dict(initial="x"), "initial"),
+    ],
+)
 def test_bad_loop_config(kwargs, name):
     with pytest.raises(ValueError, match=rf"^{name} must\b"):
         LoopConfig(**kwargs)
@@ -176,7 +212,7 @@ def _closed_loop_tf(cfg: LoopConfig) -> control.TransferFunction:
     Ts, c = cfg.Ts, cfg.controller
     G = control.c2d(motor_tf(cfg.motor), Ts, "zoh") * cfg.sensor_gain * cfg.actuator_gain
     ki = c.Kp * Ts / c.Ti
-    C = control.tf([c.Kp, ki - c.Kp], [1, -1], Ts)            # Kp + ki / (z - 1)
+    C = control.tf([c.Kp, ki - c.Kp], [1, -1], Ts)  # Kp + ki / (z - 1)
     return control.feedback(C * G * control.tf([1], [1] + [0] * cfg.delay, Ts), 1)
 
 
@@ -185,20 +221,28 @@ def _closed_loop_tf(cfg: LoopConfig) -> control.TransferFunction:
 def test_start_at_rest_is_the_closed_loop_step_response(d, Ts):
     # motor at rest and integrator empty, reference r0 from k = 0: a step of size r0; r0 = 0.25
     # keeps the actuator inside [0, 1] for every d here, so the loop is the linear T(z)
-    cfg = LoopConfig(duration=120.0, initial="rest", dither_var=0.0, noise_var=0.0,
-                     delay=d, Ts=Ts, reference=0.25)
+    cfg = LoopConfig(
+        duration=120.0,
+        initial="rest",
+        dither_var=0.0,
+        noise_var=0.0,
+        delay=d,
+        Ts=Ts,
+        reference=0.25,
+    )
     rec = simulate(cfg, [0])
     assert rec.u.max() < cfg.controller.u_max and rec.u.min() > cfg.controller.u_min
     np.testing.assert_array_equal(rec.x[0, 0], [0.0, 0.0])
     K = rec.y.shape[1]
-    ref = control.forced_response(_closed_loop_tf(cfg), T=np.arange(K) * Ts,
-                                  U=np.full(K, cfg.reference)).outputs
+    ref = control.forced_response(
+        _closed_loop_tf(cfg), T=np.arange(K) * Ts, U=np.full(K, cfg.reference)
+    ).outputs
     np.testing.assert_allclose(rec.y[0], ref, atol=1e-12)
     # pure delay d + 1 from r to y: the PI acts at k = 0, the motor sees it at k = d (the loop
     # delay) and the sampled speed moves one ZOH period later
     y = rec.y[0]
-    assert np.all(y[:d + 1] == 0.0) and y[d + 1] > 1e-6
-    assert y[-1] == pytest.approx(cfg.reference, abs=1e-4)     # integral action: unit gain
+    assert np.all(y[: d + 1] == 0.0) and y[d + 1] > 1e-6
+    assert y[-1] == pytest.approx(cfg.reference, abs=1e-4)  # integral action: unit gain
 
 
 @pytest.mark.parametrize("d", [0, 5])
@@ -212,11 +256,10 @@ def test_dithered_loop_is_the_closed_loop_filter_of_the_reference(d):
     ref = control.forced_response(T, T=np.arange(K) * cfg.Ts, U=rec.r[0] - cfg.reference)
     np.testing.assert_allclose(rec.y[0] - cfg.reference, ref.outputs, atol=1e-12)
     h = control.impulse_response(T, T=np.arange(20) * cfg.Ts).outputs
-    assert np.all(np.abs(h[:d + 1]) < 1e-15) and abs(h[d + 1]) > 1e-3
+    assert np.all(np.abs(h[: d + 1]) < 1e-15) and abs(h[d + 1]) > 1e-3
 
 
 # ------------------------------------------------------------------ another plant, same loop
-from dataclasses import dataclass, fields as _fields, replace as _replace
 
 
 @dataclass(frozen=True)
@@ -233,8 +276,8 @@ class FlexibleShaftMotor:
     R: float = 2.0
     J1: float = 0.4
     J2: float = 0.4
-    k: float = 2.0         # shaft stiffness [N m / rad]
-    c: float = 0.05        # shaft damping [N m s / rad]
+    k: float = 2.0  # shaft stiffness [N m / rad]
+    c: float = 0.05  # shaft damping [N m s / rad]
     Kf: float = 0.2
 
     @property
@@ -243,10 +286,14 @@ class FlexibleShaftMotor:
 
     def state_space(self):
         m = self
-        A = np.array([[-m.R / m.L, -m.Kb / m.L, 0.0, 0.0],
-                      [m.Km / m.J1, -(m.c + m.Kf) / m.J1, m.c / m.J1, -m.k / m.J1],
-                      [0.0, m.c / m.J2, -m.c / m.J2, m.k / m.J2],
-                      [0.0, 1.0, -1.0, 0.0]])
+        A = np.array(
+            [
+                [-m.R / m.L, -m.Kb / m.L, 0.0, 0.0],
+                [m.Km / m.J1, -(m.c + m.Kf) / m.J1, m.c / m.J1, -m.k / m.J1],
+                [0.0, m.c / m.J2, -m.c / m.J2, m.k / m.J2],
+                [0.0, 1.0, -1.0, 0.0],
+            ]
+        )
         return A, np.array([1.0 / m.L, 0.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0, 0.0])
 
     def scaled(self, name, factor):
@@ -256,6 +303,7 @@ class FlexibleShaftMotor:
 def test_another_plant_runs_through_the_same_loop_and_diagnosis():
     from fdi_repro.experiments import run_configs, setup
     from fdi_repro.plant import Plant
+
     plant = FlexibleShaftMotor()
     assert isinstance(plant, Plant)
     cfg = LoopConfig(motor=plant, duration=200.0, noise_var=0.0)
@@ -273,6 +321,7 @@ def test_another_plant_runs_through_the_same_loop_and_diagnosis():
     # the loop-delay study's closed-loop matrix works for any plant: its spectral radius is
     # the largest closed-loop pole modulus of python-control's loop
     from fdi_repro.loopdelay import spectral_radius
+
     assert spectral_radius(cfg) == pytest.approx(np.max(np.abs(control.poles(T))), rel=1e-9)
     # the whole scheme on the new plant: a fault of one of its own parameters, isolated among
     # influence vectors of its own parameters
@@ -280,7 +329,7 @@ def test_another_plant_runs_through_the_same_loop_and_diagnosis():
     res = run_configs([LoopConfig(motor=plant).with_fault("k", 0.5, 840.0)], [7], s)
     assert res.imx.names == ("R", "k") and res.theta.shape == (1, 3600, 5)
     with pytest.raises(ValueError, match=r"^faults: parameter must be one of"):
-        LoopConfig(motor=plant).with_fault("J", 1.5, 10.0)      # the motor's J is not this plant's
+        LoopConfig(motor=plant).with_fault("J", 1.5, 10.0)  # the motor's J is not this plant's
     with pytest.raises(ValueError, match=r"^motor must implement the Plant interface"):
         LoopConfig(motor=object())
 
@@ -292,6 +341,7 @@ def test_the_exact_asymptotic_fit_works_for_another_plant():
 
     from fdi_repro.arx import ARXOrder, fit_arx
     from fdi_repro.influence import asymptotic_theta
+
     cfg = LoopConfig(motor=FlexibleShaftMotor(), reference=0.25)
     order = ARXOrder()
     rec = simulate(replace(cfg, duration=30000.0), list(range(200, 212)))
@@ -300,4 +350,6 @@ def test_the_exact_asymptotic_fit_works_for_another_plant():
     got = asymptotic_theta(cfg, order)
     np.testing.assert_array_less(np.abs(fits.mean(axis=0) - got), 4 * sem)
     # and it is not the DC motor's projection
-    assert np.max(np.abs(got - asymptotic_theta(LoopConfig(reference=0.25), order))) > 20 * sem.max()
+    assert (
+        np.max(np.abs(got - asymptotic_theta(LoopConfig(reference=0.25), order))) > 20 * sem.max()
+    )

@@ -19,11 +19,18 @@ OK, PARTLY, NOT = STATUSES
 
 def summary(delay=2.0, fa=0, par="R", sign=1, first=0.3, mag=0.6, angle=0.0, correct=0.9):
     """A RunSummary with the numbers that the claims look at."""
-    return RunSummary(detection_delay_s=delay, false_alarms_before_fault=fa,
-                      isolated_parameter=par, isolated_sign=sign, isolation_delay_s=None,
-                      isolation_after_detection_s=first, fault_magnitude=mag,
-                      final_angles_deg={"R": angle, "Kp": 180.0 - angle},
-                      detected_fraction_after=1.0, correct_fraction=correct)
+    return RunSummary(
+        detection_delay_s=delay,
+        false_alarms_before_fault=fa,
+        isolated_parameter=par,
+        isolated_sign=sign,
+        isolation_delay_s=None,
+        isolation_after_detection_s=first,
+        fault_magnitude=mag,
+        final_angles_deg={"R": angle, "Kp": 180.0 - angle},
+        detected_fraction_after=1.0,
+        correct_fraction=correct,
+    )
 
 
 F1A_AS_PAPER = summary(delay=30.0, par="R", sign=1, first=0.7, mag=0.6, angle=3.0)
@@ -33,21 +40,30 @@ F1B_AS_PAPER = summary(delay=2.0, par="R", sign=-1, first=1.0, mag=-0.5, angle=1
 # ------------------------------------------------------------------ the claims' rules
 def test_the_paper_s_own_runs_make_every_run_claim_hold():
     got = RD.run_claims(F1A_AS_PAPER, F1B_AS_PAPER, ("R+", "R-"))
-    assert set(got) == set(RD.CLAIM_IDS) - {"eigenvalues", "variance_2pc", "two_components",
-                                            "f_table", "nominal_samples", "relay_pi",
-                                            "f1b_unstable"}
+    assert set(got) == set(RD.CLAIM_IDS) - {
+        "eigenvalues",
+        "variance_2pc",
+        "two_components",
+        "f_table",
+        "nominal_samples",
+        "relay_pi",
+        "f1b_unstable",
+    }
     assert all(got.values()), [c for c, v in got.items() if not v]
 
 
-@pytest.mark.parametrize("change, claim", [
-    (dict(isolation_after_detection_s=1.01), "F1a.isolated_1s"),   # first R+ 1.01 s late
-    (dict(isolation_after_detection_s=1.01), "F1a.isolation"),
-    (dict(correct_fraction=0.49), "F1a.isolation"),                # correct on under half
-    (dict(final_angles_deg={"R": 15.5, "Kp": 164.5}), "F1a.angle"),  # the limit is 15 deg
-    (dict(fault_magnitude=0.44), "F1a.magnitude"),                 # 0.15 from 0.6
-    (dict(detection_delay_s=39.5), "F1a.detection_delay"),         # max(2 s, 30 %) = 9 s
-    (dict(false_alarms_before_fault=1), "no_false_alarm"),
-])
+@pytest.mark.parametrize(
+    "change, claim",
+    [
+        (dict(isolation_after_detection_s=1.01), "F1a.isolated_1s"),  # first R+ 1.01 s late
+        (dict(isolation_after_detection_s=1.01), "F1a.isolation"),
+        (dict(correct_fraction=0.49), "F1a.isolation"),  # correct on under half
+        (dict(final_angles_deg={"R": 15.5, "Kp": 164.5}), "F1a.angle"),  # the limit is 15 deg
+        (dict(fault_magnitude=0.44), "F1a.magnitude"),  # 0.15 from 0.6
+        (dict(detection_delay_s=39.5), "F1a.detection_delay"),  # max(2 s, 30 %) = 9 s
+        (dict(false_alarms_before_fault=1), "no_false_alarm"),
+    ],
+)
 def test_each_f1a_claim_fails_just_past_its_boundary(change, claim):
     assert RD.run_claims(F1A_AS_PAPER, F1B_AS_PAPER, ("R+", "R-"))[claim]
     got = RD.run_claims(replace(F1A_AS_PAPER, **change), F1B_AS_PAPER, ("R+", "R-"))
@@ -66,8 +82,9 @@ def test_sign_is_the_majority_label_and_faster_compares_the_same_seed():
     slow = replace(F1B_AS_PAPER, detection_delay_s=31.0)
     assert not RD.run_claims(F1A_AS_PAPER, slow, ("R+", "R-"))["F1b.faster"]
     # the F1b magnitude (not claimed by the paper) is judged against the true -0.5
-    assert not RD.run_claims(F1A_AS_PAPER, replace(F1B_AS_PAPER, fault_magnitude=-0.66),
-                             ("R+", "R-"))["F1b.magnitude"]
+    assert not RD.run_claims(
+        F1A_AS_PAPER, replace(F1B_AS_PAPER, fault_magnitude=-0.66), ("R+", "R-")
+    )["F1b.magnitude"]
 
 
 def _result(fracs: dict, n=10, **axes):
@@ -83,7 +100,7 @@ def test_holding_is_eighty_percent_of_the_seeds():
 
 
 def test_score_counts_paper_claims_only_and_orders_by_sum_next():
-    a = _result({"F1b.magnitude": 1.0, "F1a.angle": 0.5})       # F1b.magnitude: not a claim
+    a = _result({"F1b.magnitude": 1.0, "F1a.angle": 0.5})  # F1b.magnitude: not a claim
     b = _result({"F1a.angle": 0.8})
     assert RD.score(a) == (0, 0.5) and RD.score(b) == (1, 0.8)
     assert max([a, b], key=RD.score) is b
@@ -94,11 +111,11 @@ def test_score_counts_paper_claims_only_and_orders_by_sum_next():
 def test_dominates_needs_more_claims_and_none_worse():
     ref = _result({"F1a.angle": 0.9, "eigenvalues": 0.5}, n=100)
     better = _result({"F1a.angle": 0.9, "eigenvalues": 0.46, "F1b.angle": 0.8}, n=100)
-    assert RD.dominates(better, ref)                       # a drop of 0.04 <= WORSE
+    assert RD.dominates(better, ref)  # a drop of 0.04 <= WORSE
     worse = _result({"F1a.angle": 0.9, "eigenvalues": 0.44, "F1b.angle": 0.8}, n=100)
-    assert not RD.dominates(worse, ref)                    # 0.06 > WORSE
+    assert not RD.dominates(worse, ref)  # 0.06 > WORSE
     same = _result({"F1a.angle": 0.95, "eigenvalues": 0.5}, n=100)
-    assert not RD.dominates(same, ref)                     # no more claims hold
+    assert not RD.dominates(same, ref)  # no more claims hold
     # the default key prefers fewer changes at equal claims
     x = _result({"F1b.angle": 0.8}, isolate="latched")
     y = _result({"F1b.angle": 0.8}, isolate="latched", deviation="window")
@@ -107,9 +124,11 @@ def test_dominates_needs_more_claims_and_none_worse():
 
 def test_marginal_effects_are_means_minus_the_reference():
     ref = _result({"F1a.angle": 0.5})
-    rs = [_result({"F1a.angle": 0.6}, isolate="latched"),
-          _result({"F1a.angle": 1.0}, isolate="latched", deviation="window"),
-          _result({"F1a.angle": 0.2}, isolate="alarm")]
+    rs = [
+        _result({"F1a.angle": 0.6}, isolate="latched"),
+        _result({"F1a.angle": 1.0}, isolate="latched", deviation="window"),
+        _result({"F1a.angle": 0.2}, isolate="alarm"),
+    ]
     eff = RD.marginal_effects(rs, {"isolate": ("alarm", "latched")}, ref)
     assert eff["isolate"]["latched"]["F1a.angle"] == pytest.approx(0.3)
     assert eff["isolate"]["alarm"]["F1a.angle"] == pytest.approx(-0.3)
@@ -134,22 +153,26 @@ def test_every_axis_value_is_a_configuration_and_quotes_the_paper():
         assert len(set(ax.keys)) == len(ax.keys)
         for v in ax.values:
             assert v.reading, (ax.name, v.key)
-            p = RD.Reading.of({ax.name: v.key}).parts()      # builds without error
+            p = RD.Reading.of({ax.name: v.key}).parts()  # builds without error
             assert isinstance(p.loop, LoopConfig)
     assert RD.default_reading().literal and not RD.default_reading().oracle
     r = RD.Reading.of(influence="secant-fault", fault="ramp-30")
     assert r.oracle and set(r.departures) == {"influence", "fault"}
     assert RD.Reading.of(sensor_noise="input").parts().loop.noise_var == pytest.approx(1.6e-6)
-    assert RD.Reading.of(threshold="paper-unsquared").parts().diagnosis.threshold == \
-        pytest.approx(35.7573 ** 2, rel=1e-4)
+    assert RD.Reading.of(threshold="paper-unsquared").parts().diagnosis.threshold == pytest.approx(
+        35.7573**2, rel=1e-4
+    )
 
 
-@pytest.mark.parametrize("spec, needle", [
-    (["bogus"], "unknown axis 'bogus'; valid: delay, "),
-    ({"delay": ["7"]}, "delay has no value '7'; valid: 5, 4, 6"),
-    ({"delay": []}, "delay needs at least one value"),
-    ([], "must name at least one axis"),
-])
+@pytest.mark.parametrize(
+    "spec, needle",
+    [
+        (["bogus"], "unknown axis 'bogus'; valid: delay, "),
+        ({"delay": ["7"]}, "delay has no value '7'; valid: 5, 4, 6"),
+        ({"delay": []}, "delay needs at least one value"),
+        ([], "must name at least one axis"),
+    ],
+)
 def test_bad_axes_name_the_valid_ones(spec, needle):
     with pytest.raises(ValueError, match="^axes") as err:
         RD.check_axes(spec)
@@ -178,22 +201,46 @@ def _by_hand(reading, seeds):
             run = 0 if fault == "F1a" else 1
             cfg = res.record.configs[run]
             f = cfg.faults[0]
-            m = run_metrics(res.onset[run:run + 1], res.fd[run:run + 1], cfg.fault_step(f),
-                            res.config.arm_step(res.record.Ts), res.record.Ts, res.imx.names,
-                            np.sign(f.factor - 1), f.factor - 1, fi=res.fi[run:run + 1],
-                            fm_tail=res.fm[run:run + 1, -90:], an_tail=res.an[run:run + 1, -90:])
+            m = run_metrics(
+                res.onset[run : run + 1],
+                res.fd[run : run + 1],
+                cfg.fault_step(f),
+                res.config.arm_step(res.record.Ts),
+                res.record.Ts,
+                res.imx.names,
+                np.sign(f.factor - 1),
+                f.factor - 1,
+                fi=res.fi[run : run + 1],
+                fm_tail=res.fm[run : run + 1, -90:],
+                an_tail=res.an[run : run + 1, -90:],
+            )
             out.append(rep.summaries[fault])
             maj.append((fault, m["label_majority"][0]))
-    return sums_a + sums_b, [lab for f, lab in maj if f == "F1a"] + \
-        [lab for f, lab in maj if f == "F1b"]
+    return sums_a + sums_b, [lab for f, lab in maj if f == "F1a"] + [
+        lab for f, lab in maj if f == "F1b"
+    ]
 
 
-@pytest.mark.parametrize("axes, with_false_alarms", [
-    (dict(isolation_space="scaled", deviation="since-onset", isolate="latched",
-          theta_nom="batch-ls", influence="secant-fault", release="5"), True),
-    (dict(training="same-run", fault="ramp-30", deviation="window", influence="asymptotic"),
-     False),
-])
+@pytest.mark.parametrize(
+    "axes, with_false_alarms",
+    [
+        (
+            dict(
+                isolation_space="scaled",
+                deviation="since-onset",
+                isolate="latched",
+                theta_nom="batch-ls",
+                influence="secant-fault",
+                release="5",
+            ),
+            True,
+        ),
+        (
+            dict(training="same-run", fault="ramp-30", deviation="window", influence="asymptotic"),
+            False,
+        ),
+    ],
+)
 def test_a_reading_scored_by_the_runner_equals_it_run_by_hand(axes, with_false_alarms):
     reading = RD.Reading.of(axes)
     runner = RD.Runner(SEEDS)
@@ -207,23 +254,39 @@ def test_a_reading_scored_by_the_runner_equals_it_run_by_hand(axes, with_false_a
     res = runner.evaluate(reading)
     n = len(SEEDS)
     for c in res.claims:
-        if c in ("eigenvalues", "variance_2pc", "two_components", "f_table",
-                 "nominal_samples", "relay_pi", "f1b_unstable"):
+        if c in (
+            "eigenvalues",
+            "variance_2pc",
+            "two_components",
+            "f_table",
+            "nominal_samples",
+            "relay_pi",
+            "f1b_unstable",
+        ):
             continue
-        want = sum(RD.run_claims(hand_sums[i], hand_sums[n + i], (hand_maj[i], hand_maj[n + i]))[c]
-                   for i in range(n))
+        want = sum(
+            RD.run_claims(hand_sums[i], hand_sums[n + i], (hand_maj[i], hand_maj[n + i]))[c]
+            for i in range(n)
+        )
         assert res.claims[c] == RD.ClaimScore(want, n), c
 
 
 def test_offline_claims_match_the_comparison_evidence():
     # the PCA claims over training runs use the rules and runs of results.seed_evidence
     from fdi_repro.results import reproduce
+
     reading = RD.Reading.of(startup="20")
     p = reading.parts()
     rep = reproduce(loop=p.loop, diagnosis=p.diagnosis, seeds=SEEDS)
     res = RD.Runner(SEEDS).evaluate(reading)
-    for c in ("eigenvalues", "variance_2pc", "f_table", "nominal_samples", "relay_pi",
-              "f1b_unstable"):
+    for c in (
+        "eigenvalues",
+        "variance_2pc",
+        "f_table",
+        "nominal_samples",
+        "relay_pi",
+        "f1b_unstable",
+    ):
         st = rep.evidence.statuses[c]
         k = sum(x == OK for x in st) * (len(SEEDS) if len(st) == 1 else 1)
         assert res.claims[c].k == k, c
@@ -237,13 +300,15 @@ def test_runner_refuses_bad_seeds():
 
 
 # ------------------------------------------------------------------ the search
-AX = {"isolate": ("alarm", "latched"), "deviation": ("sample", "since-onset"),
-      "isolation_space": ("theta", "scores")}
+AX = {
+    "isolate": ("alarm", "latched"),
+    "deviation": ("sample", "since-onset"),
+    "isolation_space": ("theta", "scores"),
+}
 
 
 def test_search_runs_a_small_factorial_whole():
-    sr = RD.search((0, 1, 2), AX, max_factorial=8, validation_seeds=(50, 51, 52),
-                   progress=False)
+    sr = RD.search((0, 1, 2), AX, max_factorial=8, validation_seeds=(50, 51, 52), progress=False)
     assert set(sr.stages) >= {"factorial", "validation"}
     assert len({r.reading.key for r in sr.results}) == 8
     assert RD.default_reading().key in sr.validation
@@ -252,11 +317,17 @@ def test_search_runs_a_small_factorial_whole():
 
 def test_search_stages_and_resume(monkeypatch):
     states = []
-    sr = RD.search((0, 1), AX, max_factorial=4, validation_seeds=(50, 51), progress=False,
-                   checkpoint=states.append)
+    sr = RD.search(
+        (0, 1),
+        AX,
+        max_factorial=4,
+        validation_seeds=(50, 51),
+        progress=False,
+        checkpoint=states.append,
+    )
     assert {"screening", "factorial", "coordinate", "claims", "validation"} <= set(sr.stages)
     assert sr.stages["screening"]["readings"] == 1 + 3
-    assert len(sr.stages["factorial"]["axes"]) <= 2          # 2 x 2 <= 4 readings
+    assert len(sr.stages["factorial"]["axes"]) <= 2  # 2 x 2 <= 4 readings
     # resuming from the final checkpoint evaluates nothing again and finds the same
     calls = []
     orig = RD.Runner.evaluate
@@ -266,8 +337,9 @@ def test_search_stages_and_resume(monkeypatch):
         return orig(self, reading, stage)
 
     monkeypatch.setattr(RD.Runner, "evaluate", counting)
-    again = RD.search((0, 1), AX, max_factorial=4, validation_seeds=(50, 51), progress=False,
-                      done=states[-1])
+    again = RD.search(
+        (0, 1), AX, max_factorial=4, validation_seeds=(50, 51), progress=False, done=states[-1]
+    )
     assert calls == []
     assert [r.to_json() for r in again.results] == [r.to_json() for r in sr.results]
     # from a partial checkpoint only the rest is run
@@ -287,8 +359,7 @@ def test_search_refuses_overlapping_validation_seeds():
 
 
 def test_search_json_and_csv_shapes():
-    sr = RD.search((0, 1), {"isolate": ("alarm", "latched")}, validation_seeds=(),
-                   progress=False)
+    sr = RD.search((0, 1), {"isolate": ("alarm", "latched")}, validation_seeds=(), progress=False)
     d = RD.search_json(sr)
     assert d["axes"] == {"isolate": ["alarm", "latched"]}
     assert len(d["readings"]) == 2
@@ -305,6 +376,7 @@ def test_search_json_and_csv_shapes():
 # ------------------------------------------------------------------ the command
 def _cli(argv):
     from fdi_repro.cli import main
+
     return main(argv)
 
 
@@ -313,8 +385,19 @@ def test_cli_readings_writes_its_outputs_and_resumes(tmp_path, capsys):
     import json
 
     out = tmp_path / "r"
-    argv = ["readings", "--seeds", "3", "--out", str(out), "--axes", "isolate",
-            "deviation=sample,window", "--validation-seeds", "2", "--quiet"]
+    argv = [
+        "readings",
+        "--seeds",
+        "3",
+        "--out",
+        str(out),
+        "--axes",
+        "isolate",
+        "deviation=sample,window",
+        "--validation-seeds",
+        "2",
+        "--quiet",
+    ]
     assert _cli(argv) == 0
     data = json.loads((out / "readings.json").read_text())
     assert data["axes"] == {"deviation": ["sample", "window"], "isolate": ["latched", "alarm"]}
@@ -332,19 +415,38 @@ def test_cli_readings_writes_its_outputs_and_resumes(tmp_path, capsys):
     assert "resuming: 4 readings" in capsys.readouterr().out
     assert json.loads((out / "readings.json").read_text())["readings"] == data["readings"]
     # a checkpoint of another search is refused
-    assert _cli(["readings", "--seeds", "4", "--out", str(out), "--axes", "isolate",
-                 "deviation=sample,window", "--validation-seeds", "2", "--quiet",
-                 "--resume"]) == 2
+    assert (
+        _cli(
+            [
+                "readings",
+                "--seeds",
+                "4",
+                "--out",
+                str(out),
+                "--axes",
+                "isolate",
+                "deviation=sample,window",
+                "--validation-seeds",
+                "2",
+                "--quiet",
+                "--resume",
+            ]
+        )
+        == 2
+    )
     assert "--resume:" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["--axes", "bogus"], "--axes: unknown axis 'bogus'; valid: delay, sensor_noise"),
-    (["--axes", "delay=9"], "--axes: delay has no value '9'; valid: 5, 4, 6"),
-    (["--axes", "delay="], "--axes: delay= needs at least one value"),
-    (["--seeds", "0"], "--seeds"),
-    (["--max-factorial", "0"], "--max-factorial"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--axes", "bogus"], "--axes: unknown axis 'bogus'; valid: delay, sensor_noise"),
+        (["--axes", "delay=9"], "--axes: delay has no value '9'; valid: 5, 4, 6"),
+        (["--axes", "delay="], "--axes: delay= needs at least one value"),
+        (["--seeds", "0"], "--seeds"),
+        (["--max-factorial", "0"], "--max-factorial"),
+    ],
+)
 def test_cli_readings_errors(tmp_path, capsys, argv, needle):
     assert _cli(["readings", "--out", str(tmp_path / "x"), "--quiet"] + argv) == 2
     err = capsys.readouterr().err

@@ -4,7 +4,6 @@ nothing."""
 from pathlib import Path
 
 import pytest
-
 from pybtex import database as pybtex_database
 from pybtex.plugin import find_plugin
 
@@ -20,8 +19,9 @@ def bib():
 def test_every_entry_formats_without_missing_fields(bib, style):
     # a missing required field (e.g. an @inproceedings without booktitle) raises here, and is a
     # warning -- an error under -W -- in the book build
-    formatted = list(find_plugin("pybtex.style.formatting", style)().format_entries(
-        bib.entries.values()))
+    formatted = list(
+        find_plugin("pybtex.style.formatting", style)().format_entries(bib.entries.values())
+    )
     assert len(formatted) == len(bib.entries)
 
 
@@ -30,12 +30,15 @@ def test_the_papers_entry_states_only_what_the_paper_prints(bib):
     assert e.type == "misc"
     assert "booktitle" not in e.fields and "journal" not in e.fields
     for value in e.fields.values():
-        assert "[" not in value                              # no placeholder text
+        assert "[" not in value  # no placeholder text
     assert e.fields["year"] == "2005"
     assert "Manuscript received September 8, 2005" in " ".join(e.fields["note"].split())
     assert "no venue" in e.fields["note"]
     assert [str(p) for p in e.persons["author"]] == [
-        "Brito Palma, L.", "Vieira Coito, F.", "Neves da Silva, R."]
+        "Brito Palma, L.",
+        "Vieira Coito, F.",
+        "Neves da Silva, R.",
+    ]
     assert e.fields["keywords"] == "original"
 
 

@@ -7,10 +7,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fdi_repro.outputerror import PLANT_ORDER, oe_simulate
 from fdi_repro.arx import regressor_matrix
+from fdi_repro.outputerror import PLANT_ORDER, oe_simulate
 from fdi_repro.signatures import FaultFamily, fit_switched, learn_family, switched_response
-from fdi_repro.simulation import Fault, LoopConfig, simulate
+from fdi_repro.simulation import LoopConfig, simulate
 
 LOOP = LoopConfig()
 FACTORS = tuple(np.round(np.arange(0.6, 1.61, 0.1), 2))
@@ -44,8 +44,8 @@ def test_switched_response_predicts_an_unseen_switch(family, factor):
     phi = regressor_matrix(yhat, rec.u, PLANT_ORDER)[0]
     k0 = cfg.fault_step(cfg.faults[0])
     resp = switched_response(phi, k0, k0 + 60, family, family.theta_ref, [factor])[0]
-    target = r0[k0:k0 + 61]
-    assert abs(r0[k0]) < 1e-12                    # the switch sample's output is unaffected
+    target = r0[k0 : k0 + 61]
+    assert abs(r0[k0]) < 1e-12  # the switch sample's output is unaffected
     assert np.max(np.abs(resp - target)) < 2e-3 * np.max(np.abs(target))
 
 
@@ -59,7 +59,7 @@ def test_learned_first_step_is_needed(family):
     naive = replace(family, first=family.delta[:, None, :].copy())
     good = switched_response(phi, k0, k0 + 30, family, family.theta_ref, [1.3])[0]
     bad = switched_response(phi, k0, k0 + 30, naive, family.theta_ref, [1.3])[0]
-    target = r0[k0:k0 + 31]
+    target = r0[k0 : k0 + 31]
     assert np.max(np.abs(bad - target)) > 20 * np.max(np.abs(good - target))
 
 
@@ -70,8 +70,9 @@ def test_fit_recovers_size_and_switch_in_noise(family):
     phi = regressor_matrix(yhat, rec.u, PLANT_ORDER)[0]
     k0 = cfg.fault_step(cfg.faults[0])
     grid = np.arange(0.6, 1.6001, 0.01)
-    fit = fit_switched(r0, phi, (k0 - 3, k0 + 60), np.arange(k0 - 3, k0 + 3), family,
-                       family.theta_ref, grid)
+    fit = fit_switched(
+        r0, phi, (k0 - 3, k0 + 60), np.arange(k0 - 3, k0 + 3), family, family.theta_ref, grid
+    )
     assert fit.t0 == k0
     assert fit.gamma == pytest.approx(1.23, abs=2e-3)
     s2 = LOOP.noise_var
@@ -104,11 +105,23 @@ def test_bad_input(family):
     with pytest.raises(ValueError, match=r"^parameter must be one of"):
         learn_family(LOOP, "X")
     with pytest.raises(ValueError, match=r"^factors must be >= 4"):
-        FaultFamily("R", np.array([0.9, 1.0, 1.1]), PLANT_ORDER, np.zeros((3, 4)),
-                    np.zeros((3, 1, 4)), np.zeros(4))
+        FaultFamily(
+            "R",
+            np.array([0.9, 1.0, 1.1]),
+            PLANT_ORDER,
+            np.zeros((3, 4)),
+            np.zeros((3, 1, 4)),
+            np.zeros(4),
+        )
     with pytest.raises(ValueError, match=r"^delta and first must have"):
-        FaultFamily("R", np.array([0.8, 0.9, 1.0, 1.1]), PLANT_ORDER, np.zeros((3, 4)),
-                    np.zeros((4, 1, 4)), np.zeros(4))
+        FaultFamily(
+            "R",
+            np.array([0.8, 0.9, 1.0, 1.1]),
+            PLANT_ORDER,
+            np.zeros((3, 4)),
+            np.zeros((4, 1, 4)),
+            np.zeros(4),
+        )
 
 
 def test_fast_single_size_evaluation_is_the_spline(family):

@@ -14,16 +14,26 @@ from fdi_repro.structured import StructuredConfig, StructuredModel, fit_structur
 
 LOOP = LoopConfig(duration=500.0)
 T_FAULT = 300.0
-CASES = {                                  # scenario -> expected isolation code after the fault
-    ("R", 1.25): 1, ("R", 0.75): -1, ("Kp", 1.5): 2, ("Kp", 0.75): -2,
-    ("J", 1.5): UNKNOWN, ("sensor_gain", 0.9): UNKNOWN,
+CASES = {  # scenario -> expected isolation code after the fault
+    ("R", 1.25): 1,
+    ("R", 0.75): -1,
+    ("Kp", 1.5): 2,
+    ("Kp", 0.75): -2,
+    ("J", 1.5): UNKNOWN,
+    ("sensor_gain", 0.9): UNKNOWN,
 }
 
 
 @pytest.fixture(scope="module")
 def model():
-    fam = learn_family(LoopConfig(), "R", tuple(np.round(np.arange(0.6, 1.61, 0.1), 2)),
-                       duration=150.0, n_switch=8, horizon=40)
+    fam = learn_family(
+        LoopConfig(),
+        "R",
+        tuple(np.round(np.arange(0.6, 1.61, 0.1), 2)),
+        duration=150.0,
+        n_switch=8,
+        horizon=40,
+    )
     return fit_structured(simulate(LoopConfig(), [20051]), LoopConfig(), family=fam)
 
 
@@ -49,9 +59,9 @@ def test_every_fault_is_detected_and_isolated(results, model):
         for i in (2 + 2 * j, 3 + 2 * j):
             on = np.flatnonzero(res.onset[i])
             assert on.size == 1 and kf <= on[0] <= kf + 30, key
-            assert np.all(res.fi[i, on[0]:on[0] + nd] == 0), key       # "not yet" first
+            assert np.all(res.fi[i, on[0] : on[0] + nd] == 0), key  # "not yet" first
             assert res.fi[i, -1] == code, key
-            assert np.all(res.fi[i, on[0] + 4 * nd:] == code), key       # held
+            assert np.all(res.fi[i, on[0] + 4 * nd :] == code), key  # held
             if code != UNKNOWN:
                 assert res.magnitude[i, -1] == pytest.approx(key[1] - 1, abs=0.02), key
 
@@ -77,15 +87,18 @@ def test_decision_delay_is_one_plant_time_constant(model):
     assert 10 <= model.decision_delay <= 14
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(rho=1.0), "rho must be > 1"),
-    (dict(arl0=0.5), "arl0 must be > 1"),
-    (dict(decision_delay=0), "decision_delay"),
-    (dict(alpha=1.5), "alpha"),
-    (dict(tolerance=-1.0), "tolerance"),
-    (dict(channels=("plant", "sensor")), "channels: unknown channel"),
-    (dict(isolation="angle"), "isolation must be one of"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(rho=1.0), "rho must be > 1"),
+        (dict(arl0=0.5), "arl0 must be > 1"),
+        (dict(decision_delay=0), "decision_delay"),
+        (dict(alpha=1.5), "alpha"),
+        (dict(tolerance=-1.0), "tolerance"),
+        (dict(channels=("plant", "sensor")), "channels: unknown channel"),
+        (dict(isolation="angle"), "isolation must be one of"),
+    ],
+)
 def test_config_bad_input(kwargs, match):
     with pytest.raises(ValueError, match="^" + match):
         StructuredConfig(**kwargs)
@@ -100,14 +113,23 @@ def test_run_bad_input(model, results):
     with pytest.raises(ValueError, match=r"^training must be fault-free"):
         fit_structured(rec, LoopConfig(), family=model.family)
     with pytest.raises(ValueError, match=r"^oe must be an OEModel"):
-        StructuredModel(oe=None, controller=model.controller, family=model.family,
-                        config=model.config)
+        StructuredModel(
+            oe=None, controller=model.controller, family=model.family, config=model.config
+        )
 
 
 def test_scheme_result_validation():
     z = np.zeros((1, 4), dtype=bool)
-    ok = dict(fd=z, onset=z, fi=np.zeros((1, 4), dtype=np.int64), magnitude=np.zeros((1, 4)),
-              names=("R",), Ts=1.0, cost_s=0.0, scheme="x")
+    ok = dict(
+        fd=z,
+        onset=z,
+        fi=np.zeros((1, 4), dtype=np.int64),
+        magnitude=np.zeros((1, 4)),
+        names=("R",),
+        Ts=1.0,
+        cost_s=0.0,
+        scheme="x",
+    )
     SchemeResult(**ok)
     with pytest.raises(ValueError, match=r"^fi: codes must be"):
         SchemeResult(**{**ok, "fi": np.full((1, 4), 2)})
@@ -122,9 +144,10 @@ def test_scheme_result_validation():
 
 def test_signals_for_figures(model, results):
     from fdi_repro.structured import structured_signals
+
     rec, res = results
     sig = structured_signals(rec.run(0), model)
-    assert abs(np.std(sig["r0"][0, 200:]) - 1.0) < 0.1           # white, unit after scaling
+    assert abs(np.std(sig["r0"][0, 200:]) - 1.0) < 0.1  # white, unit after scaling
     assert np.all(sig["g_plant"] < sig["threshold"])
     j = list(CASES).index(("R", 1.25))
     sig = structured_signals(rec.run(2 + 2 * j), model)
@@ -133,10 +156,9 @@ def test_signals_for_figures(model, results):
 
 
 def test_ablation_models_take_away_one_ingredient_each():
-    from dataclasses import fields
-    from fdi_repro.signatures import tangent_family
     from fdi_repro.simulation import LoopConfig, simulate
     from fdi_repro.structured import ABLATIONS, ablation_models, fit_structured
+
     base = fit_structured(simulate(LoopConfig(), [20051]))
     ab = ablation_models(base)
     assert set(ab) == set(ABLATIONS)

@@ -55,14 +55,16 @@ def test_relay_estimates_the_ultimate_point(d, Ts):
 
 
 def test_rules_and_alias():
-    assert ZN_RULES == {"modified-ziegler-nichols": (0.4, 0.8),
-                        "ziegler-nichols": (0.45, 1.0 / 1.2)}
+    assert ZN_RULES == {
+        "modified-ziegler-nichols": (0.4, 0.8),
+        "ziegler-nichols": (0.45, 1.0 / 1.2),
+    }
     assert RULE_ALIASES == {"astrom-hagglund": "modified-ziegler-nichols"}
     mzn = relay_autotune(LoopConfig())
     old = relay_autotune(LoopConfig(), rule="astrom-hagglund")
     zn = relay_autotune(LoopConfig(), rule="ziegler-nichols")
     assert (old.Kp, old.Ti, old.rule) == (mzn.Kp, mzn.Ti, "modified-ziegler-nichols")
-    assert (zn.Ku, zn.Tu) == (mzn.Ku, mzn.Tu)               # one experiment, two rules
+    assert (zn.Ku, zn.Tu) == (mzn.Ku, mzn.Tu)  # one experiment, two rules
     assert (zn.Kp, zn.Ti) == pytest.approx((0.45 * zn.Ku, zn.Tu / 1.2), rel=1e-12)
 
 

@@ -57,13 +57,26 @@ CORE_MODULES = ("rls.py", "pca.py", "isolation.py", "detection.py", "kernels.py"
 #: Kernels of the core: those rls.py, pca.py, isolation.py and detection.py call, and their steps.
 CORE_KERNELS = (
     # rls.py
-    "_tau", "tau_values", "_rls_update", "_lambda", "rls_series", "rls_rows",
+    "_tau",
+    "tau_values",
+    "_rls_update",
+    "_lambda",
+    "rls_series",
+    "rls_rows",
     # pca.py
-    "_standardize_project", "scores_series", "_t2", "t2_series",
+    "_standardize_project",
+    "scores_series",
+    "_t2",
+    "t2_series",
     # detection.py
-    "_window_step", "centroid_series", "_alarm_update", "detector_rows", "alarm_series",
+    "_window_step",
+    "centroid_series",
+    "_alarm_update",
+    "detector_rows",
+    "alarm_series",
     # isolation.py
-    "_isolate_row", "isolate_rows",
+    "_isolate_row",
+    "isolate_rows",
 )
 
 TEST_FILES = (
@@ -71,7 +84,7 @@ TEST_FILES = (
     "tests/test_pca.py",
     "tests/test_isolation.py",
     "tests/test_detection.py",
-    "tests/test_engine.py",          # the kernels' own tests (step-wise objects == whole records)
+    "tests/test_engine.py",  # the kernels' own tests (step-wise objects == whole records)
 )
 
 #: Left out: the Monte Carlo table (minutes without the compiler; the pipeline's, not the core's)
@@ -97,9 +110,21 @@ do_not_mutate_patterns = ['^\\s*return njit\\(', '^def _kernel\\(']
 """
 
 KILLED = "killed"
-STATUS = {1: KILLED, 3: KILLED, 0: "survived", 5: "no tests", 33: "no tests", 34: "skipped",
-          36: "timeout", 24: "timeout", -24: "timeout", 152: "timeout", 255: "timeout",
-          37: KILLED, None: "not checked"}
+STATUS = {
+    1: KILLED,
+    3: KILLED,
+    0: "survived",
+    5: "no tests",
+    33: "no tests",
+    34: "skipped",
+    36: "timeout",
+    24: "timeout",
+    -24: "timeout",
+    152: "timeout",
+    255: "timeout",
+    37: KILLED,
+    None: "not checked",
+}
 
 
 # ----------------------------------------------------------------------------------- staging
@@ -112,11 +137,17 @@ def strip_core_kernel_decorators(source: str) -> str:
         if not isinstance(node, ast.FunctionDef) or node.name not in CORE_KERNELS:
             continue
         decos = node.decorator_list
-        ok = (len(decos) == 1 and isinstance(decos[0], ast.Call)
-              and isinstance(decos[0].func, ast.Name) and decos[0].func.id == "_kernel")
+        ok = (
+            len(decos) == 1
+            and isinstance(decos[0], ast.Call)
+            and isinstance(decos[0].func, ast.Name)
+            and decos[0].func.id == "_kernel"
+        )
         if not ok:
-            raise SystemExit(f"tools/mutate.py: kernel {node.name} is not decorated by one "
-                             "@_kernel(...): update CORE_KERNELS or this script")
+            raise SystemExit(
+                f"tools/mutate.py: kernel {node.name} is not decorated by one "
+                "@_kernel(...): update CORE_KERNELS or this script"
+            )
         d = decos[0]
         for i in range(d.lineno - 1, d.end_lineno):
             indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
@@ -134,28 +165,34 @@ def unwrap_properties(source: str) -> str:
     getters such as ``ForgettingSchedule.recover_steps`` hold arithmetic worth mutating."""
     tree = ast.parse(source)
     lines = source.splitlines(keepends=True)
-    edits = []                                  # (line index, replacement lines), bottom-up
+    edits = []  # (line index, replacement lines), bottom-up
     for cls in (n for n in tree.body if isinstance(n, ast.ClassDef)):
         for fn in cls.body:
-            if not (isinstance(fn, ast.FunctionDef) and len(fn.decorator_list) == 1
-                    and isinstance(fn.decorator_list[0], ast.Name)
-                    and fn.decorator_list[0].id == "property"):
+            if not (
+                isinstance(fn, ast.FunctionDef)
+                and len(fn.decorator_list) == 1
+                and isinstance(fn.decorator_list[0], ast.Name)
+                and fn.decorator_list[0].id == "property"
+            ):
                 continue
             d = fn.decorator_list[0]
-            indent = lines[fn.lineno - 1][: len(lines[fn.lineno - 1])
-                                          - len(lines[fn.lineno - 1].lstrip())]
-            new_def = lines[fn.lineno - 1].replace(f"def {fn.name}(",
-                                                   f"def _mutmut_prop_{fn.name}(", 1)
+            indent = lines[fn.lineno - 1][
+                : len(lines[fn.lineno - 1]) - len(lines[fn.lineno - 1].lstrip())
+            ]
+            new_def = lines[fn.lineno - 1].replace(
+                f"def {fn.name}(", f"def _mutmut_prop_{fn.name}(", 1
+            )
             wrap = f"{indent}{fn.name} = property(_mutmut_prop_{fn.name})\n"
             edits.append((fn.end_lineno, [wrap]))
             edits.append((fn.lineno - 1, None, new_def))
-            edits.append((d.lineno - 1, None,
-                          f"{indent}# @property  (unwrapped by tools/mutate.py)\n"))
+            edits.append(
+                (d.lineno - 1, None, f"{indent}# @property  (unwrapped by tools/mutate.py)\n")
+            )
     for e in sorted(edits, key=lambda e: e[0], reverse=True):
         if e[1] is None:
             lines[e[0]] = e[2]
         else:
-            lines[e[0]:e[0]] = e[1]
+            lines[e[0] : e[0]] = e[1]
     return "".join(lines)
 
 
@@ -176,8 +213,11 @@ def stage(fresh: bool) -> None:
     WORK.mkdir(parents=True, exist_ok=True)
     for name in ("fdi_repro", "tests"):
         for src in (ROOT / name).rglob("*"):
-            if src.is_file() and "__pycache__" not in src.parts and src.suffix not in (
-                    ".pyc", ".nbi", ".nbc"):
+            if (
+                src.is_file()
+                and "__pycache__" not in src.parts
+                and src.suffix not in (".pyc", ".nbi", ".nbc")
+            ):
                 dst = WORK / src.relative_to(ROOT)
                 text = None
                 if src == ROOT / "fdi_repro" / "kernels.py":
@@ -185,8 +225,11 @@ def stage(fresh: bool) -> None:
                 elif src.parent == ROOT / "fdi_repro" and src.name in CORE_MODULES:
                     text = unwrap_properties(src.read_text())
                 _sync(src, dst, text)
-    _sync(ROOT / "pyproject.toml", WORK / "pyproject.toml",
-          (ROOT / "pyproject.toml").read_text() + MUTMUT_CONFIG)
+    _sync(
+        ROOT / "pyproject.toml",
+        WORK / "pyproject.toml",
+        (ROOT / "pyproject.toml").read_text() + MUTMUT_CONFIG,
+    )
 
 
 def run_mutmut(jobs: int, names: list[str]) -> int:
@@ -212,6 +255,7 @@ def load_results() -> dict[str, dict[str, str]]:
 def diff_of(name: str) -> str:
     """The unified diff of a mutant (mutmut's own, read in-process from the staged copy)."""
     from mutmut.mutation.diff_apply import get_diff_for_mutant
+
     cwd = os.getcwd()
     os.chdir(WORK)
     try:
@@ -260,8 +304,10 @@ def report(show_survivors: bool) -> int:
             stale.append(f"{name}: {status}, not a survivor")
         elif changed_lines(diff_of(name))[1] != line:
             stale.append(f"{name}: the mutant is now `{changed_lines(diff_of(name))[1]}`")
-    print(f"\n{'module':<14}{'mutants':>8}{'killed':>8}{'survived':>9}{'other':>7}"
-          f"{'score':>8}{'accepted':>9}{'adjusted':>10}")
+    print(
+        f"\n{'module':<14}{'mutants':>8}{'killed':>8}{'survived':>9}{'other':>7}"
+        f"{'score':>8}{'accepted':>9}{'adjusted':>10}"
+    )
     tot = dict(n=0, k=0, s=0, e=0)
     survivors = []
     for mod, res in results.items():
@@ -277,10 +323,11 @@ def report(show_survivors: bool) -> int:
         tot["s"] += s
         tot["e"] += e
     n, k, s, e = tot["n"], tot["k"], tot["s"], tot["e"]
-    print(f"{'core':<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}"
-          f"{k / (n - e):>10.1%}")
-    print(f"\nscore: {k} of {n} mutants killed ({k / n:.1%}); {e} accepted as equivalent "
-          f"(tests/mutation_equivalents.md): {k} of {n - e} ({k / (n - e):.1%})")
+    print(f"{'core':<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}{k / (n - e):>10.1%}")
+    print(
+        f"\nscore: {k} of {n} mutants killed ({k / n:.1%}); {e} accepted as equivalent "
+        f"(tests/mutation_equivalents.md): {k} of {n - e} ({k / (n - e):.1%})"
+    )
     if stale:
         print("\nstale entries in tests/mutation_equivalents.md:")
         for line in stale:
