@@ -98,7 +98,7 @@ from .isolation import InfluenceMatrix
 from .loopdelay import spectral_radius
 from .metrics import run_metrics, wilson_interval
 from .pca import t2_limit_paper
-from .results import STATUSES, fault_statuses, offline_statuses, relay_tuning
+from .results import ROW_KEYS, STATUSES, fault_statuses, offline_statuses, relay_tuning
 from .rls import ForgettingSchedule
 from .scenarios import fault_label
 from .simulation import LoopConfig, simulate
@@ -804,15 +804,7 @@ CLAIMS = (
 )
 CLAIM_IDS = tuple(c.id for c in CLAIMS)
 PAPER_CLAIMS = tuple(c.id for c in CLAIMS if c.paper)
-_ONLINE_ROWS = (
-    "F1a.detection_delay",
-    "F1a.isolation",
-    "F1a.angle",
-    "F1a.magnitude",
-    "F1b.detection_delay",
-    "F1b.isolation",
-    "F1b.angle",
-)
+_ONLINE_ROWS = tuple(k for k in ROW_KEYS if k.startswith(("F1a.", "F1b.")))
 
 
 def run_claims(f1a: RunSummary, f1b: RunSummary, majority: tuple[str, str]) -> dict[str, bool]:
@@ -1088,16 +1080,7 @@ class Runner:
         maj: list = [None] * (2 * n)
         for i in range(n):
             idx = np.array([i, n + i])
-            pair = replace(
-                rec_all,
-                r=rec_all.r[idx],
-                y=rec_all.y[idx],
-                u=rec_all.u[idx],
-                x=rec_all.x[idx],
-                fault=rec_all.fault[idx],
-                configs=tuple(rec_all.configs[j] for j in idx),
-                seeds=tuple(rec_all.seeds[j] for j in idx),
-            )
+            pair = rec_all.select(idx)
             nom = nominal_model(p.loop, p.diagnosis, pair, p.theta_nom, study)
             loop = online_arx(pair, nom.pca, d, [nom.limit])
             s_i, m_i = self._isolate(p, pair, nom, loop.theta, loop.fd, loop.onset, idx)

@@ -306,16 +306,22 @@ class SimRecord:
 
     def run(self, i: int) -> SimRecord:
         """The single-run record of run ``i`` (arrays keep a leading axis of length 1)."""
-        s = slice(i, i + 1)
+        return self.select([i])
+
+    def select(self, runs: Sequence[int]) -> SimRecord:
+        """The record of the runs ``runs`` (indices into this batch), in that order."""
+        idx = np.asarray(runs, dtype=np.int64)
+        if idx.ndim != 1 or np.any((idx < -self.n_runs) | (idx >= self.n_runs)):
+            raise ValueError(f"runs must be a sequence of run indices below {self.n_runs}")
         return replace(
             self,
-            r=self.r[s],
-            y=self.y[s],
-            u=self.u[s],
-            x=self.x[s],
-            fault=self.fault[s],
-            configs=self.configs[s],
-            seeds=self.seeds[s],
+            r=self.r[idx],
+            y=self.y[idx],
+            u=self.u[idx],
+            x=self.x[idx],
+            fault=self.fault[idx],
+            configs=tuple(self.configs[j] for j in idx),
+            seeds=tuple(self.seeds[j] for j in idx),
         )
 
 

@@ -353,3 +353,17 @@ def test_the_exact_asymptotic_fit_works_for_another_plant():
     assert (
         np.max(np.abs(got - asymptotic_theta(LoopConfig(reference=0.25), order))) > 20 * sem.max()
     )
+
+
+def test_a_record_selects_its_runs():
+    rec = simulate(LoopConfig(duration=30.0), [3, 4, 5])
+    sub = rec.select([2, 0])
+    np.testing.assert_array_equal(sub.y, rec.y[[2, 0]])
+    np.testing.assert_array_equal(sub.x, rec.x[[2, 0]])
+    assert sub.seeds == (rec.seeds[2], rec.seeds[0]) and sub.configs == (
+        rec.configs[2],
+        rec.configs[0],
+    )
+    np.testing.assert_array_equal(rec.run(1).u, rec.u[1:2])
+    with pytest.raises(ValueError, match=r"^runs must be a sequence of run indices below 3"):
+        rec.select([3])
