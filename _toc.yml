@@ -33,6 +33,8 @@ chapters:
       - file: book/api/isolation
       - file: book/api/influence
       - file: book/api/readings
+      - file: book/api/readingrunner
+      - file: book/api/readingsearch
       - file: book/api/readingsplots
       - file: book/api/diagnosis
       - file: book/api/experiments

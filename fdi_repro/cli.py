@@ -156,7 +156,8 @@ def _readings(args: argparse.Namespace) -> int:
 
     from ._validate import check_int
     from .outputs import write_json
-    from .readings import AXES, check_axes, search
+    from .readings import AXES, check_axes
+    from .readingsearch import search
     from .readingsplots import write_outputs
 
     n = check_int(args.seeds, "--seeds", minimum=1)

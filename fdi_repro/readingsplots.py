@@ -12,17 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from .outputs import atomic_write, write_json
-from .readings import (
-    AXES,
-    CLAIM_IDS,
-    HOLD,
-    PAPER_CLAIMS,
-    SearchResult,
-    default_reading,
-    marginal_effects,
-    search_csv_rows,
-    search_json,
-)
+from .readings import AXES, CLAIM_IDS, HOLD, PAPER_CLAIMS, default_reading
+from .readingsearch import SearchResult, marginal_effects, search_csv_rows, search_json
 
 __all__ = ["plot_heatmap", "plot_marginals", "marginal_table", "write_outputs"]
 

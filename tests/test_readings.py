@@ -6,7 +6,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from fdi_repro import readingrunner as RR
 from fdi_repro import readings as RD
+from fdi_repro import readingsearch as RS
 from fdi_repro.diagnosis import DiagnosisConfig
 from fdi_repro.experiments import RunSummary
 from fdi_repro.influence import INFLUENCE_READINGS
@@ -111,15 +113,15 @@ def test_score_counts_paper_claims_only_and_orders_by_sum_next():
 def test_dominates_needs_more_claims_and_none_worse():
     ref = _result({"F1a.angle": 0.9, "eigenvalues": 0.5}, n=100)
     better = _result({"F1a.angle": 0.9, "eigenvalues": 0.46, "F1b.angle": 0.8}, n=100)
-    assert RD.dominates(better, ref)  # a drop of 0.04 <= WORSE
+    assert RS.dominates(better, ref)  # a drop of 0.04 <= WORSE
     worse = _result({"F1a.angle": 0.9, "eigenvalues": 0.44, "F1b.angle": 0.8}, n=100)
-    assert not RD.dominates(worse, ref)  # 0.06 > WORSE
+    assert not RS.dominates(worse, ref)  # 0.06 > WORSE
     same = _result({"F1a.angle": 0.95, "eigenvalues": 0.5}, n=100)
-    assert not RD.dominates(same, ref)  # no more claims hold
+    assert not RS.dominates(same, ref)  # no more claims hold
     # the default key prefers fewer changes at equal claims
     x = _result({"F1b.angle": 0.8}, isolate="latched")
     y = _result({"F1b.angle": 0.8}, isolate="latched", deviation="window")
-    assert RD.default_key(x) > RD.default_key(y)
+    assert RS.default_key(x) > RS.default_key(y)
 
 
 def test_marginal_effects_are_means_minus_the_reference():
@@ -129,11 +131,11 @@ def test_marginal_effects_are_means_minus_the_reference():
         _result({"F1a.angle": 1.0}, isolate="latched", deviation="window"),
         _result({"F1a.angle": 0.2}, isolate="alarm"),
     ]
-    eff = RD.marginal_effects(rs, {"isolate": ("alarm", "latched")}, ref)
+    eff = RS.marginal_effects(rs, {"isolate": ("alarm", "latched")}, ref)
     assert eff["isolate"]["latched"]["F1a.angle"] == pytest.approx(0.3)
     assert eff["isolate"]["alarm"]["F1a.angle"] == pytest.approx(-0.3)
     # without a reference: main effects, about the mean of all (0.6)
-    main = RD.marginal_effects(rs, {"isolate": ("alarm", "latched")})
+    main = RS.marginal_effects(rs, {"isolate": ("alarm", "latched")})
     assert main["isolate"]["latched"]["F1a.angle"] == pytest.approx(0.2)
     assert main["isolate"]["alarm"]["F1a.angle"] == pytest.approx(-0.4)
 
@@ -180,9 +182,9 @@ def test_bad_axes_name_the_valid_ones(spec, needle):
 
 
 def test_design_helpers():
-    fac = RD.factorial({"isolate": ("alarm", "latched"), "deviation": ("sample", "window")})
+    fac = RS.factorial({"isolate": ("alarm", "latched"), "deviation": ("sample", "window")})
     assert len(fac) == 4 and len({r.key for r in fac}) == 4
-    one = RD.one_axis_changes(RD.default_reading(), RD.check_axes(["isolate", "deviation"]))
+    one = RS.one_axis_changes(RD.default_reading(), RD.check_axes(["isolate", "deviation"]))
     assert len(one) == 1 + 1 + 2 and one[0] == RD.default_reading()
     assert all(len(r.changes) <= 1 for r in one)
 
@@ -243,7 +245,7 @@ def _by_hand(reading, seeds):
 )
 def test_a_reading_scored_by_the_runner_equals_it_run_by_hand(axes, with_false_alarms):
     reading = RD.Reading.of(axes)
-    runner = RD.Runner(SEEDS)
+    runner = RR.Runner(SEEDS)
     sums, maj = runner.run_summaries(reading)
     hand_sums, hand_maj = _by_hand(reading, SEEDS)
     assert sums == hand_sums
@@ -278,7 +280,7 @@ def test_offline_claims_match_the_comparison_evidence():
     reading = RD.Reading.of(startup="20")
     p = reading.parts()
     rep = reproduce(loop=p.loop, diagnosis=p.diagnosis, seeds=SEEDS)
-    res = RD.Runner(SEEDS).evaluate(reading)
+    res = RR.Runner(SEEDS).evaluate(reading)
     for c in (
         "eigenvalues",
         "variance_2pc",
@@ -294,9 +296,9 @@ def test_offline_claims_match_the_comparison_evidence():
 
 def test_runner_refuses_bad_seeds():
     with pytest.raises(ValueError, match="^seeds"):
-        RD.Runner([1, 1])
+        RR.Runner([1, 1])
     with pytest.raises(ValueError, match="^seeds"):
-        RD.Runner([])
+        RR.Runner([])
 
 
 # ------------------------------------------------------------------ the search
@@ -308,7 +310,7 @@ AX = {
 
 
 def test_search_runs_a_small_factorial_whole():
-    sr = RD.search((0, 1, 2), AX, max_factorial=8, validation_seeds=(50, 51, 52), progress=False)
+    sr = RS.search((0, 1, 2), AX, max_factorial=8, validation_seeds=(50, 51, 52), progress=False)
     assert set(sr.stages) >= {"factorial", "validation"}
     assert len({r.reading.key for r in sr.results}) == 8
     assert RD.default_reading().key in sr.validation
@@ -317,7 +319,7 @@ def test_search_runs_a_small_factorial_whole():
 
 def test_search_stages_and_resume(monkeypatch):
     states = []
-    sr = RD.search(
+    sr = RS.search(
         (0, 1),
         AX,
         max_factorial=4,
@@ -330,14 +332,14 @@ def test_search_stages_and_resume(monkeypatch):
     assert len(sr.stages["factorial"]["axes"]) <= 2  # 2 x 2 <= 4 readings
     # resuming from the final checkpoint evaluates nothing again and finds the same
     calls = []
-    orig = RD.Runner.evaluate
+    orig = RR.Runner.evaluate
 
     def counting(self, reading, stage=""):
         calls.append(reading.key)
         return orig(self, reading, stage)
 
-    monkeypatch.setattr(RD.Runner, "evaluate", counting)
-    again = RD.search(
+    monkeypatch.setattr(RR.Runner, "evaluate", counting)
+    again = RS.search(
         (0, 1), AX, max_factorial=4, validation_seeds=(50, 51), progress=False, done=states[-1]
     )
     assert calls == []
@@ -345,22 +347,22 @@ def test_search_stages_and_resume(monkeypatch):
     # from a partial checkpoint only the rest is run
     calls.clear()
     part = states[-1] | {"results": states[-1]["results"][:3], "validation": []}
-    RD.search((0, 1), AX, max_factorial=4, validation_seeds=(50, 51), progress=False, done=part)
+    RS.search((0, 1), AX, max_factorial=4, validation_seeds=(50, 51), progress=False, done=part)
     assert len(calls) == len(sr.results) - 3 + len(sr.validation)
     # the final checkpoint is the whole search
-    loaded = RD.load_state(states[-1])
+    loaded = RS.load_state(states[-1])
     assert [r.to_json() for r in loaded.results] == [r.to_json() for r in sr.results]
     assert loaded.default_candidate().reading == sr.default_candidate().reading
 
 
 def test_search_refuses_overlapping_validation_seeds():
     with pytest.raises(ValueError, match="^validation_seeds"):
-        RD.search((0, 1), ["isolate"], validation_seeds=(1, 2), progress=False)
+        RS.search((0, 1), ["isolate"], validation_seeds=(1, 2), progress=False)
 
 
 def test_search_json_and_csv_shapes():
-    sr = RD.search((0, 1), {"isolate": ("alarm", "latched")}, validation_seeds=(), progress=False)
-    d = RD.search_json(sr)
+    sr = RS.search((0, 1), {"isolate": ("alarm", "latched")}, validation_seeds=(), progress=False)
+    d = RS.search_json(sr)
     assert d["axes"] == {"isolate": ["alarm", "latched"]}
     assert len(d["readings"]) == 2
     for r in d["readings"]:
@@ -368,8 +370,8 @@ def test_search_json_and_csv_shapes():
         assert set(r["claims"]) == set(RD.CLAIM_IDS)
         assert all(0.0 <= v <= 1.0 for v in r["claims"].values())
     assert set(d["best"]["per_claim"]) == set(RD.CLAIM_IDS)
-    rows = list(RD.search_csv_rows(sr))
-    assert rows[0][:5] == list(RD.CSV_HEAD) and rows[0][-6:] == list(RD.CSV_TAIL)
+    rows = list(RS.search_csv_rows(sr))
+    assert rows[0][:5] == list(RS.CSV_HEAD) and rows[0][-6:] == list(RS.CSV_TAIL)
     assert len(rows) == 1 + 2 * len(RD.CLAIM_IDS)
 
 
