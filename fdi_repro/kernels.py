@@ -255,12 +255,26 @@ def _tau(k, kf, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps):
 
     ``kf < 0``: no detection in force.  ``recover_steps < 0``: never return to ``tau_n``.
     """
-    if kf >= 0 and k >= kf and (recover_steps < 0 or k - kf < recover_steps):
-        eta = math.exp(-(k - kf) * Ts / beta)
+    j = _phase(k, kf, startup_steps, recover_steps)
+    if j >= 0:
+        eta = math.exp(-j * Ts / beta)
         return (tau_f * eta + tau_s * (1.0 - eta)) / Ts
-    if k < startup_steps:
-        return tau_s / Ts
-    return tau_n / Ts
+    return tau_s / Ts if j == PHASE_STARTUP else tau_n / Ts
+
+
+#: Phases of the schedule other than "``j >= 0`` samples after the detection in force".
+PHASE_STARTUP = -1
+PHASE_NOMINAL = -2
+
+
+@_kernel()
+def _phase(k, kf, startup_steps, recover_steps):
+    """Which law of the schedule acts at sample ``k``: ``k - kf >= 0`` while the detection at
+    ``kf`` is in force, else :data:`PHASE_STARTUP` or :data:`PHASE_NOMINAL`.  The laws depend
+    on ``k`` through the phase only, so the kernels tabulate them (:func:`_law_table`)."""
+    if kf >= 0 and k >= kf and (recover_steps < 0 or k - kf < recover_steps):
+        return k - kf
+    return PHASE_STARTUP if k < startup_steps else PHASE_NOMINAL
 
 
 @_kernel()
@@ -331,6 +345,25 @@ def _lambda(k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, reco
     return lam, 1.0 / lam, tau
 
 
+@_kernel()
+def _law_table(K, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps):
+    """``(lambda, 1 / lambda, tau)`` of every phase of a ``K``-sample record, shape (K + 2, 3):
+    row ``j`` the law ``j`` samples after a detection, rows -1 and -2 (:data:`PHASE_STARTUP`,
+    :data:`PHASE_NOMINAL`) the start-up and nominal laws; row ``_phase(k, kf, ...)`` holds the
+    very values of ``_lambda(k, kf, ...)``, so the recursions divide and call ``exp`` once per
+    phase instead of once per sample."""
+    tab = np.empty((K + 2, 3))
+    for j in range(K):
+        tab[j, 0], tab[j, 1], tab[j, 2] = _lambda(
+            j, 0, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
+        )
+    for ph, k in ((PHASE_STARTUP, 0), (PHASE_NOMINAL, startup_steps)):
+        tab[ph, 0], tab[ph, 1], tab[ph, 2] = _lambda(
+            k, -1, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
+        )
+    return tab
+
+
 @_kernel(parallel=True)
 def rls_series(
     Phi: FloatArray,
@@ -362,6 +395,7 @@ def rls_series(
     ``start``), guarded_out (N, K) bool, P_out (N, m, m) final covariance.
     """
     N, K, m = Phi.shape
+    tab = _law_table(K, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)
     for i in prange(N):
         theta = theta0[i].copy()
         P = np.zeros((m, m))
@@ -372,19 +406,17 @@ def rls_series(
         for k in range(start):
             theta_out[i, k] = theta
             lam_out[i, k] = 1.0
-            tau_out[i, k] = _lambda(
-                k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
-            )[2]
+            tau_out[i, k] = tab[_phase(k, kf, startup_steps, recover_steps), 2]
         for k in range(start, K):
             if det[i, k]:
                 kf = k
-            lam, inv_lam, tau = _lambda(
-                k, kf, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
+            ph = _phase(k, kf, startup_steps, recover_steps)
+            used, guarded = _rls_update(
+                theta, P, Phi[i, k], y[i, k], tab[ph, 0], tab[ph, 1], trace_max, g
             )
-            used, guarded = _rls_update(theta, P, Phi[i, k], y[i, k], lam, inv_lam, trace_max, g)
             theta_out[i, k] = theta
             lam_out[i, k] = used
-            tau_out[i, k] = tau
+            tau_out[i, k] = tab[ph, 2]
             guarded_out[i, k] = guarded
         P_out[i] = P
 
@@ -716,12 +748,7 @@ def online_series(
     a = P.shape[1]
     G = limits.shape[0]
     want_scores = scores_out.shape[0] > 0
-    # the post-fault law depends on k - k_f only: tabulated once (the same values _lambda gives)
-    pf = np.empty((K, 3))
-    for j in range(K):
-        pf[j, 0], pf[j, 1], pf[j, 2] = _lambda(
-            j, 0, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
-        )
+    tab = _law_table(K, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps)
     for row in prange(G * N):
         gi = row // N
         i = row - gi * N
@@ -752,53 +779,17 @@ def online_series(
         armed = True
         below = 0
         clear = 0
-        # the nominal laws are constants: no division per sample until a detection
-        lam_st, ilam_st, tau_st = _lambda(
-            0, -1, const_lam, Ts, tau_s, tau_n, tau_f, beta, startup_steps, recover_steps
-        )
-        lam_nm, ilam_nm, tau_nm = _lambda(
-            startup_steps,
-            -1,
-            const_lam,
-            Ts,
-            tau_s,
-            tau_n,
-            tau_f,
-            beta,
-            startup_steps,
-            recover_steps,
-        )
         if want_scores:
             _standardize_project(theta, mean, inv_scale, P, x, s)
         for k in range(K):
-            if k < start:
-                tau = tau_st if k < startup_steps else tau_nm
-            else:
+            ph = _phase(k, kf, startup_steps, recover_steps)
+            tau = tab[ph, 2]
+            if k >= start:
                 for b in range(na):
                     phi[b] = -y[i, k - 1 - b]
                 for b in range(nb):
                     phi[na + b] = r[i, k - nk - b]
-                if kf >= 0 and const_lam == 0.0 and (recover_steps < 0 or k - kf < recover_steps):
-                    j = k - kf
-                    lam, ilam, tau = pf[j, 0], pf[j, 1], pf[j, 2]
-                elif kf >= 0:
-                    lam, ilam, tau = _lambda(
-                        k,
-                        kf,
-                        const_lam,
-                        Ts,
-                        tau_s,
-                        tau_n,
-                        tau_f,
-                        beta,
-                        startup_steps,
-                        recover_steps,
-                    )
-                elif k < startup_steps:
-                    lam, ilam, tau = lam_st, ilam_st, tau_st
-                else:
-                    lam, ilam, tau = lam_nm, ilam_nm, tau_nm
-                _rls_update(theta, Pm, phi, y[i, k], lam, ilam, trace_max, g)
+                _rls_update(theta, Pm, phi, y[i, k], tab[ph, 0], tab[ph, 1], trace_max, g)
                 if k >= arm or (want_scores and k >= keep_from):
                     _standardize_project(theta, mean, inv_scale, P, x, s)
             if k >= keep_from:
@@ -839,6 +830,11 @@ def online_series(
 
 
 # =============================================================================== isolation
+#: |d|^2 within (_TINY, _HUGE) normalises without scaling (no underflow or overflow of the sum).
+_TINY = 1e-280
+_HUGE = 1e280
+
+
 @_kernel()
 def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True):
     """Angles, eq. (12) magnitudes and the single-fault decision for one deviation ``d`` (m,).
@@ -854,42 +850,47 @@ def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True)
     are NaN): the decision and the magnitudes only.
     """
     m, p = unit.shape
-    smax = 0.0
+    n2 = 0.0
     for b in range(m):
-        ab = abs(d[b])
-        if ab > smax:
-            smax = ab
-    zero = smax == 0.0
-    if not zero:
-        # |d| scaled by the largest entry first: 1e-300 or 1e300 deviations keep their direction
-        inv_s = 1.0 / smax
-        n2 = 0.0
+        n2 += d[b] * d[b]
+    if n2 > _TINY and n2 < _HUGE:
+        zero = False
+        inv_n = 1.0 / math.sqrt(n2) if angles else 0.0  # 1 / |d|, for the cosines only
+    else:
+        # |d| of 1e-300 or 1e300: scaled by the largest entry first, so d keeps its direction
+        smax = 0.0
         for b in range(m):
-            t = d[b] * inv_s
-            u[b] = t
-            n2 += t * t
-        inv_n = 1.0 / math.sqrt(n2)
-        for b in range(m):
-            u[b] *= inv_n
+            ab = abs(d[b])
+            if ab > smax:
+                smax = ab
+        zero = smax == 0.0
+        inv_n = 0.0
+        if not zero:
+            inv_s = 1.0 / smax
+            n2 = 0.0
+            for b in range(m):
+                t = d[b] * inv_s
+                n2 += t * t
+            inv_n = inv_s / math.sqrt(n2)
     best = -1
     bestscore = -1.0
     bestproj = 0.0
     for j in range(p):
         proj = 0.0
-        cs = 0.0
         for b in range(m):
             proj += d[b] * unit[b, j]
-            cs += u[b] * unit[b, j]
         fm_out[j] = proj / norms[j]
         if not angles:
             an_out[j] = np.nan
         elif zero:
             an_out[j] = 90.0
         else:
+            cs = proj * inv_n
             if abs(cs) > 0.999:
                 dm = 0.0
                 dp = 0.0
                 for b in range(m):
+                    u[b] = d[b] * inv_n
                     dm += (u[b] - unit[b, j]) ** 2
                     dp += (u[b] + unit[b, j]) ** 2
                 ang = 2.0 * math.atan2(math.sqrt(dm), math.sqrt(dp))
