@@ -95,13 +95,45 @@ def first_call(cache_dir: str) -> tuple[float, float]:
     return imp, run
 
 
-def montecarlo(runs: int, cache_dir: str) -> tuple[float, float, float]:
+#: The nine variants of the issue that set the Monte Carlo target (the default set has grown
+#: since: signal-PCA, settled arming and the structured scheme).
+ISSUE_VARIANTS = ",".join(
+    ("paper", "projection", "secant", "limit-mean", "limit-window", "limit-chi2")
+    + ("no-feedback", "constant-forgetting", "t2+q")
+)
+
+
+def stages(s, n_runs: int) -> dict[str, float]:
+    """Seconds of each stage of :func:`pipeline` for ``n_runs`` runs (best of 3, this thread
+    count): the simulation, the on-line loop (VFF-RLS and detector) and the isolation pass."""
+    from fdi_repro.diagnosis import isolation_signals, online_arx
+    from fdi_repro.isolation import InfluenceMatrix
+
+    cfg = experiment_config("F1a", s.loop)
+    seeds = list(range(n_runs))
+    rec = simulate(cfg, seeds)
+    loop = online_arx(rec, s.nominal.pca, s.diagnosis, [s.nominal.limit], scores=True)
+    imx = InfluenceMatrix(s.imx.Omega, s.imx.names, s.nominal.theta_nom)
+    pca, d = s.nominal.pca, s.diagnosis
+    return {
+        "simulation": best_of(lambda: simulate(cfg, seeds), 3),
+        "online": best_of(lambda: online_arx(rec, pca, d, [s.nominal.limit], scores=True), 3),
+        "isolation": best_of(
+            lambda: isolation_signals(loop.theta, loop.fd, loop.onset, imx, pca, d), 3
+        ),
+    }
+
+
+def montecarlo(
+    runs: int, cache_dir: str, variants: str | None = None
+) -> tuple[float, float, float]:
     """(wall s of the command, its own elapsed s, peak RSS MB) of ``fdi-repro montecarlo``."""
+    extra = f", '--variants', {variants!r}" if variants else ""
     with tempfile.TemporaryDirectory() as d:
         code = (
             "import resource, sys, time; from fdi_repro.cli import main; t = time.perf_counter(); "
             f"rc = main(['montecarlo', '--runs', '{runs}', '--out', {d!r}, '--quiet', "
-            "'--no-plots']); print('WALL', time.perf_counter() - t); "
+            f"'--no-plots'{extra}]); print('WALL', time.perf_counter() - t); "
             "print('RSS', resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(rc)"
         )
         env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
@@ -145,7 +177,9 @@ def main() -> None:
         p1000 = best_of(lambda: pipeline(s, 1000), max(2, rep // 2))
         numba.set_num_threads(1)
         p1000_1 = best_of(lambda: pipeline(s, 1000), max(2, rep // 2))
+        st1 = stages(s, 1000)
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+        stn = stages(s, 1000)
         rec = simulate(LoopConfig(), list(range(1000)))
         Phi = regressor_matrix(rec.y, rec.r, ORDER)
         rls(Phi[:2], rec.y[:2], start=ORDER.start)
@@ -156,6 +190,7 @@ def main() -> None:
         rate = 1000 * (rec.y.shape[1] - ORDER.start) / t_rls
         mc_runs = 100 if args.quick else 1000
         mc_wall, mc_elapsed, mc_rss = montecarlo(mc_runs, cache)
+        mc9_wall, mc9_elapsed, _ = montecarlo(mc_runs, cache, ISSUE_VARIANTS)
 
     row("one pipeline run, after the first call", 1e3 * p1, "ms", 1.0)
     row(f"1000 pipeline runs, {numba.config.NUMBA_NUM_THREADS} threads", p1000, "s", 0.3)
@@ -164,6 +199,12 @@ def main() -> None:
     row(
         f"fdi-repro montecarlo --runs {mc_runs} (15 x {mc_runs} runs, every variant)",
         mc_wall * (1000 / mc_runs),
+        "s",
+        20.0,
+    )
+    row(
+        f"the same with the issue's nine variants ({mc_runs} runs/scenario)",
+        mc9_wall * (1000 / mc_runs),
         "s",
         20.0,
     )
@@ -178,6 +219,11 @@ def main() -> None:
         f"1000 runs on 1 thread: {p1000_1:.3f} s (speed-up with all threads "
         f"{p1000_1 / p1000:.2f}x); import of the package {imp_w:.2f} s (cold {imp_c:.2f} s)"
     )
+    for name in st1:
+        print(
+            f"1000 runs, {name}: {st1[name]:.3f} s on 1 thread, {stn[name]:.3f} s on "
+            f"{numba.config.NUMBA_NUM_THREADS} ({1e3 * st1[name] / 1000:.3f} ms a run)"
+        )
     print(
         f"filterpy per-step VFF-RLS: {fp:,.0f} samples/s; compiled VFF-RLS (1000 runs): "
         f"{rate:,.0f} samples/s"
@@ -203,6 +249,9 @@ def main() -> None:
                     "montecarlo_command_s": mc_wall,
                     "montecarlo_runs_s": mc_elapsed,
                     "montecarlo_runs_per_scenario": mc_runs,
+                    "montecarlo_issue_variants_command_s": mc9_wall,
+                    "stages_1000_one_thread_s": st1,
+                    "stages_1000_all_threads_s": stn,
                     "cold_first_call_s": cold,
                     "warm_first_call_s": warm,
                     "load_average": os.getloadavg()[0],
