@@ -626,9 +626,10 @@ def online_arx(
         *sched,
         cfg.release_steps(Ts),
         1e8,
-        np.ascontiguousarray(pca.mean),
+        # fresh copies: a frozen model's read-only arrays would compile a second kernel
+        np.array(pca.mean, dtype=np.float64),
         1.0 / pca.scale,
-        np.ascontiguousarray(pca.loadings),
+        np.array(pca.loadings, dtype=np.float64),
         1.0 / pca.eigenvalues[:a],
         cfg.window,
         cfg.rearm,

@@ -335,3 +335,29 @@ def test_threshold_as_a_number_or_a_callable(s):
     )
     assert low.limit == 2.0
     assert diagnose(rec, low, s.imx, replace(s.diagnosis, threshold=2.0)).onset.any()
+
+
+ONE_SIGNATURE = """
+import numba
+from fdi_repro import kernels
+from fdi_repro.experiments import run_experiments, setup
+from fdi_repro.results import reproduce
+
+s = setup()
+run_experiments(["F1a", "F1b"], [7, 7], s)
+reproduce(7, seeds=())
+for name in dir(kernels):
+    f = getattr(kernels, name)
+    if isinstance(f, numba.core.registry.CPUDispatcher) and len(f.signatures) > 1:
+        print(name, len(f.signatures))
+"""
+
+
+def test_the_paper_path_compiles_each_kernel_once():
+    """The set-up and the paper's runs call every kernel with one type signature: a second one
+    (e.g. a read-only model array where a writable one came first) compiles the kernel again,
+    seconds of a cold first call."""
+    out = subprocess.run(
+        [sys.executable, "-c", ONE_SIGNATURE], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == ""
