@@ -14,9 +14,11 @@ everything runs with ``NUMBA_DISABLE_JIT=1``: numba's ``njit`` then returns the 
 function, so the kernels run as the Python they are written in (numba compiles the same
 semantics; without the compile time the core tests even run faster).  Kernels outside the core
 (the simulation, the diagnosis loop, the sequential tests) keep their decorator, which is what
-tells mutmut not to mutate them.  For the same reason the read-only ``@property`` getters of the
-core modules are staged as plain methods wrapped by ``property()`` after their definition
-(``ForgettingSchedule.recover_steps`` turns ``recover`` into samples).
+tells mutmut not to mutate them.  The decorator factory ``_kernel`` itself runs only at import
+(``IMPORT_TIME``), before any mutant is active: it is staged with a ``# pragma: no mutate block``
+so that mutmut skips it.  As mutmut leaves decorated functions alone, the read-only ``@property``
+getters of the core modules are staged as plain methods wrapped by ``property()`` after their
+definition (``ForgettingSchedule.recover_steps`` turns ``recover`` into samples).
 
 Accepted equivalent mutants are listed in ``tests/mutation_equivalents.md`` (one table row per
 mutant: its name, the mutated line, why no test can kill it).  The report checks each row
@@ -39,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import io
 import json
 import os
 import re
@@ -46,6 +49,7 @@ import shutil
 import subprocess
 import sys
 import time
+import tokenize
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,9 +109,14 @@ pytest_add_cli_args = ["-m", "not slow", "-p", "no:cacheprovider",
                        {", ".join(f'"--deselect", "{d}"' for d in DESELECT)}]
 pytest_add_cli_args_test_selection = {json.dumps(list(TEST_FILES))}
 use_git_change_detection = false
-# the factory of the numba decorator runs at import, before any mutant can be active
-do_not_mutate_patterns = ['^\\s*return njit\\(', '^def _kernel\\(']
 """
+
+#: Functions of ``kernels.py`` that run only at import (the factory of the numba decorator), before
+#: any mutant can be active: their mutants could only ever be "no tests".  They are staged with a
+#: ``# pragma: no mutate block`` on their ``def`` line, which makes mutmut skip the whole function
+#: whatever its formatting (a ``do_not_mutate_patterns`` regex matches single lines only, and
+#: stops matching as soon as a formatter rewraps the statement).
+IMPORT_TIME = ("_kernel",)
 
 KILLED = "killed"
 STATUS = {
@@ -128,12 +137,37 @@ STATUS = {
 
 
 # ----------------------------------------------------------------------------------- staging
+def _header_end(source: str, fn: ast.FunctionDef) -> int:
+    """0-based index of the line holding the colon that ends ``fn``'s ``def`` header."""
+    depth = 0
+    tokens = tokenize.generate_tokens(io.StringIO(source).readline)
+    for tok in tokens:
+        if tok.start[0] < fn.lineno or tok.type != tokenize.OP:
+            continue
+        if tok.string in "([{":
+            depth += 1
+        elif tok.string in ")]}":
+            depth -= 1
+        elif tok.string == ":" and depth == 0:
+            return tok.start[0] - 1
+    raise SystemExit(f"tools/mutate.py: no end of the def header of {fn.name}")
+
+
 def strip_core_kernel_decorators(source: str) -> str:
-    """``kernels.py`` with the ``@_kernel(...)`` line of every core kernel commented out."""
+    """``kernels.py`` with the ``@_kernel(...)`` line of every core kernel commented out, and
+    the functions of ``IMPORT_TIME`` marked ``# pragma: no mutate block`` (line numbers kept)."""
     tree = ast.parse(source)
     lines = source.splitlines(keepends=True)
     found = set()
+    skipped = set()
     for node in tree.body:
+        if isinstance(node, ast.FunctionDef) and node.name in IMPORT_TIME:
+            i = _header_end(source, node)
+            if "#" in lines[i]:
+                raise SystemExit(f"tools/mutate.py: a comment ends the def line of {node.name}")
+            lines[i] = lines[i].rstrip("\r\n") + "  # pragma: no mutate block\n"
+            skipped.add(node.name)
+            continue
         if not isinstance(node, ast.FunctionDef) or node.name not in CORE_KERNELS:
             continue
         decos = node.decorator_list
@@ -153,9 +187,9 @@ def strip_core_kernel_decorators(source: str) -> str:
             indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
             lines[i] = f"{indent}# {lines[i].strip()}  (removed by tools/mutate.py)\n"
         found.add(node.name)
-    missing = sorted(set(CORE_KERNELS) - found)
+    missing = sorted(set(CORE_KERNELS) - found) + sorted(set(IMPORT_TIME) - skipped)
     if missing:
-        raise SystemExit(f"tools/mutate.py: core kernels not found in kernels.py: {missing}")
+        raise SystemExit(f"tools/mutate.py: functions not found in kernels.py: {missing}")
     return "".join(lines)
 
 
