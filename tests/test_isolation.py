@@ -536,6 +536,46 @@ def test_isolation_codes_equal_the_decisions_without_the_angles():
         isolation_codes(D, imx, active=np.ones(3, bool))
 
 
+def test_decisions_without_the_angles_skip_only_the_angles():
+    # angles=False (the path of isolation_codes) leaves the angles NaN, as the kernel documents,
+    # and changes nothing else: the same decisions and magnitudes as with the angles
+    from fdi_repro.isolation import _isolate
+
+    rng = np.random.default_rng(14)
+    W = rng.standard_normal((4, 3))
+    imx = InfluenceMatrix(W, ("a", "b", "c"))
+    D = rng.standard_normal((1030, 4))  # two blocks of rows
+    D[5] = 0.0
+    act = np.arange(1030) % 4 != 1
+    an, fm, index, sign, angle, mag = _isolate(D, imx.unit, imx.norms, act, angles=False)
+    ref = _isolate(D, imx.unit, imx.norms, act, angles=True)
+    assert np.all(np.isnan(an)) and np.all(np.isnan(angle[index >= 0]))
+    assert not np.any(np.isnan(ref[0])) and not np.any(np.isnan(ref[4]))
+    for got, want in zip((fm, index, sign, mag), ref[1:4] + ref[5:], strict=True):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(
+        np.where(index >= 0, sign * (index + 1), 0), np.where(act, _oracle_fi(D, W), 0)
+    )
+
+
+def test_from_columns_equals_the_constructor():
+    cols = {"R": [1.0, 0.0, 0.0], "Kp": [0.0, 2.0, 1.0]}
+    W = np.column_stack(list(cols.values()))
+    built = InfluenceMatrix.from_columns(cols)  # no nominal vector
+    direct = InfluenceMatrix(W, ("R", "Kp"))
+    assert built.theta_nom is None and built.names == ("R", "Kp")
+    np.testing.assert_array_equal(built.Omega, W)
+    np.testing.assert_array_equal(built.unit, direct.unit)
+    # a bad nominal vector is refused as the constructor refuses it, with the same message
+    bad_noms = ([np.nan, 0.0, 0.0], [[np.nan, 0.0, 0.0]], [[1.0, 2.0, 3.0]], [1.0, 2.0], "abc")
+    for bad in bad_noms:
+        with pytest.raises(ValueError) as want:
+            InfluenceMatrix(W, ("R", "Kp"), bad)
+        assert str(want.value).startswith("theta_nom ")
+        with pytest.raises(ValueError, match=_msg(str(want.value))):
+            InfluenceMatrix.from_columns(cols, bad)
+
+
 def test_many_rows_equal_the_brute_force_oracle():
     # the compiled isolation runs in blocks of 1024 rows: every row of every block is computed
     rng = np.random.default_rng(13)
