@@ -48,7 +48,7 @@ notebooks: $(STAMP)
 	$(BIN)/python tools/execute_notebooks.py
 
 # Mutation testing of the core (rls, pca, isolation, detection and their kernels) against their
-# own tests: a maintainer command, not in CI (about 20 min on 2 cores).  Score per module; the
+# own tests: a maintainer command, not in CI (about 10 min on 2 cores).  Score per module; the
 # accepted equivalent mutants are listed in tests/mutation_equivalents.md (tools/mutate.py).
 MUTATE_JOBS ?= 2
 mutate: $(STAMP)
