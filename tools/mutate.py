@@ -62,6 +62,8 @@ CORE_MODULES = ("rls.py", "pca.py", "isolation.py", "detection.py", "kernels.py"
 CORE_KERNELS = (
     # rls.py
     "_tau",
+    "_phase",
+    "_law_table",
     "tau_values",
     "_rls_update",
     "_lambda",
