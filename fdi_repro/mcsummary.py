@@ -243,18 +243,28 @@ def _csv_value(x: object) -> str:
     return "" if x is None else str(x)
 
 
+def _csv_column(a: np.ndarray) -> list[str]:
+    """:func:`_csv_value` of every entry of a table column, dispatched once per column."""
+    if a.dtype == np.bool_:
+        return np.where(a, "1", "0").tolist()
+    if a.dtype.kind == "f":
+        return ["" if not math.isfinite(v) else repr(v) for v in a.tolist()]
+    if a.dtype.kind in "iu":
+        return [str(v) for v in a.tolist()]
+    return [_csv_value(x) for x in a]
+
+
 def write_csv(result: MonteCarloResult, path: str | os.PathLike[str]) -> Path:
     """Write the per-run table as a tidy CSV (one row per run x variant; empty = missing),
     atomically."""
     T = result.table
     keys = list(T)
-    cols = [T[k].tolist() if T[k].dtype != object else list(T[k]) for k in keys]
+    cols = [_csv_column(np.asarray(T[k])) for k in keys]
 
     def write(fh: IO[str]) -> None:
         w = csv.writer(fh)
         w.writerow(keys)
-        for row in zip(*cols):
-            w.writerow([_csv_value(x) for x in row])
+        w.writerows(zip(*cols))
 
     return atomic_write(path, write, newline="")
 

@@ -213,9 +213,17 @@ def false_alarm_rate(
         "count": total,
     }
     if rng is not None and hours > 0:
-        idx = rng.integers(0, c.size, size=(n_boot, c.size))
-        tt = t[idx].sum(axis=1)
-        rate = np.where(tt > 0, c[idx].sum(axis=1) / np.maximum(tt, 1e-300) * 3600.0, np.nan)
+        # resamples drawn in blocks of about 2 million indices (a 15 000-run table would
+        # otherwise hold three n_boot x N arrays at once); the draws are the same numbers
+        # either way (int64 bounded integers consume the stream element by element)
+        cs = np.empty(n_boot)
+        ts = np.empty(n_boot)
+        block = max(1, 2_000_000 // c.size)
+        for b0 in range(0, n_boot, block):
+            idx = rng.integers(0, c.size, size=(min(block, n_boot - b0), c.size))
+            cs[b0 : b0 + idx.shape[0]] = c[idx].sum(axis=1)
+            ts[b0 : b0 + idx.shape[0]] = t[idx].sum(axis=1)
+        rate = np.where(ts > 0, cs / np.maximum(ts, 1e-300) * 3600.0, np.nan)
         out["per_hour_ci"] = [float(v) for v in np.nanquantile(rate, [0.025, 0.975])]
     return out
 

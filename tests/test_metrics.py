@@ -159,3 +159,20 @@ def test_auc_rank_equals_mann_whitney_u_of_scipy():
         # the full empirical ROC integrates to the same number, ties included
         _, pfa, pd = M.roc_curve(pos, neg)
         assert M.auc_trapezoid(pfa, pd) == pytest.approx(U / (P * Q), abs=1e-12)
+
+
+def test_false_alarm_bootstrap_in_blocks_draws_the_one_shot_resamples():
+    """The run-level bootstrap draws its resamples in blocks (memory); the interval is the one
+    of all resamples drawn at once from the same generator."""
+    from fdi_repro.metrics import false_alarm_rate
+
+    gen = np.random.default_rng(1)
+    c = gen.poisson(0.3, 15000)
+    t = np.full(15000, 800.0)
+    t[::7] = 760.0
+    rng = np.random.default_rng(3)
+    idx = rng.integers(0, c.size, size=(300, c.size))  # the oracle: one n_boot x N draw
+    rate = c[idx].sum(axis=1) / t[idx].sum(axis=1) * 3600.0
+    want = np.quantile(rate, [0.025, 0.975])
+    got = false_alarm_rate(c, t, rng=np.random.default_rng(3), n_boot=300)["per_hour_ci"]
+    assert got == [float(v) for v in want]
