@@ -249,7 +249,8 @@ def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         "--workers",
         type=int,
         default=1,
-        help="processes (default 1: the kernels already use every core)",
+        help="processes (default 1: the kernels already use every core; 2 on 2 cores also "
+        "runs the Python-level parts in parallel, about 20 %% faster at twice the memory)",
     )
     parser.add_argument(
         "--seed", type=int, default=DEFAULT_SEED, help=f"base seed (default {DEFAULT_SEED})"
@@ -257,8 +258,8 @@ def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
     parser.add_argument(
         "--chunk-size",
         type=int,
-        default=500,
-        help="runs per chunk (peak memory ~ 1 MB per run of a chunk; default 500)",
+        default=250,
+        help="runs per chunk (peak memory ~ 1 MB per run of a chunk; default 250)",
     )
     parser.add_argument(
         "--roc-window",

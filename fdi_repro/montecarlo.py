@@ -702,7 +702,7 @@ def run_montecarlo(
     variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
     seed: int = DEFAULT_SEED,
     workers: int = 1,
-    chunk_size: int = 500,
+    chunk_size: int = 250,
     plan: MonteCarloPlan | None = None,
     progress: bool = False,
     roc: bool = True,
@@ -723,7 +723,9 @@ def run_montecarlo(
         Base seed (:func:`~fdi_repro.scenarios.run_seed`).
     workers : int >= 1
         Processes (``spawn``); chunks are the tasks, so results do not depend on it.  The
-        compiled kernels already use every core (numba threads), so 1 is usually fastest.
+        compiled kernels already use every core (numba threads); more processes also run the
+        Python-level parts (metrics, the structured scheme's decisions) in parallel: on 2
+        cores, 15 000 runs took 36 s with 2 workers and 44 s with 1, at twice the memory.
     chunk_size : int >= 1
         Runs per chunk: the memory of one chunk (~1 MB a run) bounds the peak; only the
         per-run numbers are kept between chunks.
