@@ -549,7 +549,7 @@ class Reading:
             deviation=v["deviation"],
             isolate=v["isolate"],
         )
-        ramp = 0.0 if v["fault"] == "abrupt" else float(v["fault"].split("-")[1])
+        ramp = FAULT_RAMPS_S[v["fault"]]
         return ReadingParts(
             loop=loop,
             diagnosis=diagnosis,
@@ -570,6 +570,9 @@ class Reading:
             seed, p.loop, p.diagnosis, spec, theta_nom=p.theta_nom, ramp=p.ramp, seeds=()
         )
 
+
+#: Ramp duration [s] of each value of the ``fault`` axis (0: the abrupt fault).
+FAULT_RAMPS_S = MappingProxyType({"abrupt": 0.0, "ramp-30": 30.0, "ramp-60": 60.0})
 
 #: Fault factors of the paper's two experiments.
 EXPERIMENT_FACTORS = {"F1a": 1.5, "F1b": 0.5}

@@ -453,3 +453,9 @@ def test_cli_readings_errors(tmp_path, capsys, argv, needle):
     assert _cli(["readings", "--out", str(tmp_path / "x"), "--quiet"] + argv) == 2
     err = capsys.readouterr().err
     assert err.startswith("fdi-repro: error: ") and needle in err
+
+
+def test_every_fault_axis_value_has_its_ramp():
+    assert set(RD.FAULT_RAMPS_S) == set(RD.AXES["fault"].keys)
+    assert RD.Reading.of(fault="ramp-30").parts().ramp == 30.0
+    assert RD.Reading.of(fault="abrupt").parts().ramp == 0.0
