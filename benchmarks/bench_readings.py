@@ -4,7 +4,7 @@ Measured in one run on this machine (shared, noisy), never as a timed unit test.
 repository root)::
 
     python benchmarks/bench_readings.py              # the chapter's design and the cost per reading
-    python benchmarks/bench_readings.py --full       # also the full search (about 7 minutes)
+    python benchmarks/bench_readings.py --full       # also the full search (3-7 minutes)
     python benchmarks/bench_readings.py --json benchmarks/last_readings.json
 
 Targets:
