@@ -5,6 +5,7 @@ import pytest
 from _match import whole as _msg
 from filterpy.kalman import KalmanFilter
 
+from fdi_repro import kernels
 from fdi_repro.arx import ARXOrder, arx_tf, fit_arx, predict_arx, regressor_matrix, simulate_arx
 from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.simulation import LoopConfig, simulate
@@ -153,6 +154,61 @@ def test_schedule_values_and_post_fault_law():
     assert s.tau(kf - 1, kf) == pytest.approx(360)
     r = ForgettingSchedule(recover=100.0)
     assert r.tau(kf + 301, kf) == pytest.approx(360)
+
+
+@pytest.mark.parametrize(
+    "forgetting",
+    [
+        ForgettingSchedule(),
+        ForgettingSchedule(Ts=1.0, tau_s=3.0, tau_n=9.0, tau_f=2.0, beta=2.0, startup=1.0),
+        ForgettingSchedule(Ts=1.0, tau_s=3.0, tau_n=9.0, tau_f=2.0, beta=2.0, startup=0.0),
+        ForgettingSchedule(
+            Ts=1.0, tau_s=3.0, tau_n=9.0, tau_f=2.0, beta=2.0, startup=4.0, recover=6.0
+        ),
+        ForgettingSchedule(
+            Ts=1.0, tau_s=3.0, tau_n=9.0, tau_f=2.0, beta=2.0, startup=8.0, recover=3.0
+        ),
+        0.98,
+        1.0,
+    ],
+    ids=["paper", "startup-1", "startup-0", "recover", "recover-in-startup", "0.98", "1.0"],
+)
+def test_law_table_holds_every_phase_of_the_schedule(forgetting):
+    """The RLS kernels read lambda, 1/lambda and tau from a table indexed by the phase: one row
+    per sample after a detection and the start-up and nominal rows, each row the schedule's own
+    law (ForgettingSchedule.tau / lam, or the constant lambda) at every (k, k_f) of the record."""
+    K = 12
+    if isinstance(forgetting, ForgettingSchedule):
+        args = (0.0, *forgetting.kernel_args())
+        Ts, tau_s, tau_n, tau_f, beta, startup, recover = forgetting.kernel_args()
+    else:
+        args = (forgetting, *ForgettingSchedule().kernel_args())
+        startup, recover = ForgettingSchedule().startup_steps, -1
+    tab = kernels._law_table(K, *args)
+    assert tab.shape == (K + 2, 3)  # rows 0 .. K-1, then PHASE_NOMINAL and PHASE_STARTUP
+    k, kf = (a.ravel() for a in np.meshgrid(np.arange(K), np.arange(-1, K)))
+    rows = tab[[kernels._phase(a, b, startup, recover) for a, b in zip(k, kf, strict=True)]]
+    if isinstance(forgetting, ForgettingSchedule):
+        tau, lam = forgetting.tau(k, kf), forgetting.lam(k, kf)
+        # and the closed form of each phase (k - k_f samples after a detection in force)
+        in_force = (kf >= 0) & (k >= kf) & ((recover < 0) | (k - kf < recover))
+        eta = np.exp(-(k - kf) * Ts / beta)
+        closed = (
+            np.where(in_force, tau_f * eta + tau_s * (1 - eta), np.where(k < startup, tau_s, tau_n))
+            / Ts
+        )
+        np.testing.assert_allclose(rows[:, 2], closed, rtol=1e-14)
+        # the row "j samples after a detection" is the law at (k, k_f) = (j, 0), recover or not
+        np.testing.assert_array_equal(tab[:K, 2], forgetting.tau(np.arange(K), 0))
+    else:
+        lam = np.full(k.size, forgetting)
+        tau = np.full(k.size, 1 / (1 - forgetting) if forgetting < 1 else np.inf)
+        np.testing.assert_array_equal(
+            tab, np.tile([forgetting, 1 / forgetting, tau[0]], (K + 2, 1))
+        )
+    np.testing.assert_array_equal(rows[:, 2], tau)
+    np.testing.assert_array_equal(rows[:, 0], lam)
+    np.testing.assert_array_equal(rows[:, 1], 1 / lam)
 
 
 @pytest.mark.slow
