@@ -743,3 +743,66 @@ def test_overflowing_projections_raise_no_warning_and_label_messages():
         ),
     ):
         res.label(slice(2))
+
+
+def _oracle_angles(v: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """Direct angles [deg] between the rows of ``v`` (..., m) of order 1 and the unit columns of
+    ``U``: ``atan2(|v_perp|, v . u)``, accurate at every angle (no arccos)."""
+    c = v @ U
+    perp = v[..., :, None] - c[..., None, :] * U  # (..., m, p)
+    return np.degrees(np.arctan2(np.linalg.norm(perp, axis=-2), c))
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-145, 1e-139, 1e-3, 1.0, 1e3, 1e139, 1e145, 1e300])
+def test_isolation_kernel_equals_a_numpy_oracle_at_every_magnitude(imx3, scale):
+    """Angles, magnitudes and decisions of ``scale * v`` against numpy on ``v`` (|v| ~ 1): the
+    kernel normalises ``d`` directly for |d|^2 in (1e-280, 1e280) (scales 1e-139 to 1e139), and
+    scaled by its largest entry outside (1e-300, 1e-145, 1e145, 1e300: |d|^2 out of that range,
+    or under- or overflowing), the same numbers either way; near-parallel and near-antiparallel
+    deviations (|cos| > 0.999, Kahan's formula) keep their tiny angles; ``angles=False`` gives
+    the same decisions and magnitudes, and NaN angles."""
+    from fdi_repro.isolation import _isolate, isolation_codes
+
+    U = imx3.unit
+    rng = np.random.default_rng(21)
+    v = rng.standard_normal((40, 5))
+    rows = [v]
+    for j in range(3):  # eps rad off +-Omega_j: Kahan's branch (1e-9 .. 0.02) and arccos (0.05)
+        w = rng.standard_normal(5)
+        w -= (w @ U[:, j]) * U[:, j]
+        w /= np.linalg.norm(w)
+        for eps in (1e-9, 1e-6, 1e-3, 0.02, 0.05):
+            rows += [[np.cos(eps) * U[:, j] + np.sin(eps) * w]]
+            rows += [[-np.cos(eps) * U[:, j] + np.sin(eps) * w]]
+    v = np.concatenate(rows)
+    D = scale * v
+    ang = _oracle_angles(D / scale, U)
+    near = np.abs(ang - 90.0) > 87.5  # |cos| > 0.999: within 2.56 deg of +-Omega_j
+    assert np.sum(near) == 24 and np.min(np.minimum(ang, 180 - ang)) < 1e-7
+    an = direct_angles(D, imx3)
+    np.testing.assert_allclose(an[~near], ang[~near], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(an[near], ang[near], rtol=1e-7, atol=1e-13)
+    np.testing.assert_allclose(
+        fault_magnitudes(D, imx3) / scale, (D / scale) @ U / imx3.norms, rtol=0, atol=1e-13
+    )
+    proj = (D / scale) @ U
+    j = np.argmax(np.abs(proj), axis=-1)
+    pj = proj[np.arange(len(v)), j]
+    sign = np.where(pj >= 0, 1, -1)
+    aj = ang[np.arange(len(v)), j]
+    for res in (isolate_by_angle(D, imx3), isolate_by_projection(D, imx3)):
+        np.testing.assert_array_equal(res.index, j)
+        np.testing.assert_array_equal(res.sign, sign)
+        np.testing.assert_allclose(res.magnitude / scale, pj / imx3.norms[j], atol=1e-13)
+    np.testing.assert_allclose(
+        isolate_by_angle(D, imx3).angle_deg, np.where(sign > 0, aj, 180 - aj), atol=1e-10
+    )
+    np.testing.assert_array_equal(isolation_codes(D, imx3), sign * (j + 1))
+    an0, fm0, index0, sign0, angle0, mag0 = _isolate(
+        D, U, imx3.norms, np.ones(len(v), bool), check=False, angles=False
+    )
+    assert np.all(np.isnan(an0)) and np.all(np.isnan(angle0))
+    np.testing.assert_array_equal(index0, j)
+    np.testing.assert_array_equal(sign0, sign)
+    np.testing.assert_array_equal(fm0, fault_magnitudes(D, imx3))
+    np.testing.assert_array_equal(mag0, isolate_by_angle(D, imx3).magnitude)
