@@ -289,7 +289,6 @@ class RecursiveLeastSquares:
         self.lam = np.ones(n)
         self.tau = np.zeros(n)
         self.guarded = np.zeros(n, dtype=bool)
-        self._sched = _schedule_args(self.forgetting)
 
     @property
     def n_runs(self) -> int:
