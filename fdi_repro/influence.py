@@ -45,8 +45,7 @@ from scipy.linalg import solve_discrete_lyapunov
 from ._validate import check_choices, check_int, check_positive
 from .arx import ARXOrder, fit_arx, regressor_matrix
 from .isolation import InfluenceMatrix
-from .loopdelay import closed_loop_matrix, spectral_radius
-from .plant import plant_zoh
+from .loopdelay import closed_loop_maps, spectral_radius
 from .rls import ForgettingSchedule, rls
 from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
@@ -344,36 +343,6 @@ def influence_spec(spec) -> InfluenceSpec:
     )
 
 
-def _loop_inputs(config: LoopConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Input and output maps of the linear loop in the state of
-    :func:`fdi_repro.loopdelay.closed_loop_matrix`: ``x(k+1) = M x(k) + B w(k)``,
-    ``y~(k) = C x(k) + D w(k)``, ``w = [dither, sensor noise]``.
-
-    The PI law ``u(k) = Kp (r(k) - y(k)) + I(k)``, ``I(k+1) = I(k) + Kp Ts/Ti (r(k) - y(k))``
-    with ``y(k) = Ks omega(k) + v(k)``: both inputs enter through the error, with opposite
-    signs; ``u(k)`` is the state ``u(k-1)`` of the next sample (or, without loop delay, drives
-    the motor at once).
-    """
-    c = config
-    M = closed_loop_matrix(c)
-    n = M.shape[0]
-    Kp = c.controller.Kp
-    ki = Kp * c.Ts / c.controller.Ti
-    err = np.array([1.0, -1.0])  # d e / d [dither, noise]
-    Ad, Bd = plant_zoh(c.motor, c.Ts)
-    nx = Ad.shape[0]  # the state layout of closed_loop_matrix
-    iI = nx  # the integrator; u(k-1) follows it
-    B = np.zeros((n, 2))
-    if c.delay >= 1:
-        B[iI + 1] = Kp * err
-    else:
-        B[:nx] = np.outer(Bd * c.actuator_gain, Kp * err)
-    B[iI] = ki * err
-    C = np.zeros(n)
-    C[:nx] = c.sensor_gain * np.asarray(c.motor.state_space()[2], dtype=float).ravel()
-    return M, B, C
-
-
 def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrder()) -> np.ndarray:
     """Exact least-squares limit ``theta* = E[phi phi^T]^-1 E[phi y]`` of ARX ``order`` (eq. 1).
 
@@ -411,7 +380,7 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
             f"config: the linear closed loop is unstable (spectral radius {rho:.4f}), "
             "it has no stationary ARX projection"
         )
-    M, B, C = _loop_inputs(config)
+    M, B, C = closed_loop_maps(config)
     sr, sv = config.dither_var, config.noise_var
     Sw = np.diag([sr, sv])
     P = solve_discrete_lyapunov(M, B @ Sw @ B.T)

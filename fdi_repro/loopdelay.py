@@ -52,7 +52,14 @@ from .plant import plant_zoh
 from .simulation import LoopConfig, simulate
 from .tuning import relay_autotune
 
-__all__ = ["closed_loop_matrix", "spectral_radius", "ultimate_gain", "DelayRow", "delay_study"]
+__all__ = [
+    "closed_loop_matrix",
+    "closed_loop_maps",
+    "spectral_radius",
+    "ultimate_gain",
+    "DelayRow",
+    "delay_study",
+]
 
 
 def closed_loop_matrix(config: LoopConfig) -> NDArray[np.float64]:
@@ -63,6 +70,27 @@ def closed_loop_matrix(config: LoopConfig) -> NDArray[np.float64]:
     with the PI law of :mod:`fdi_repro.controller` (anti-windup inactive when not saturated);
     any :class:`fdi_repro.plant.Plant`.
     """
+    return closed_loop_maps(config)[0]
+
+
+def closed_loop_maps(
+    config: LoopConfig,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The linear closed loop with its inputs and output, in the state of
+    :func:`closed_loop_matrix`: ``x(k+1) = M x(k) + B w(k)``, ``y~(k) = C x(k) + v(k)``,
+    ``w = [dither, sensor noise v]``.
+
+    The PI law ``u(k) = Kp (r(k) - y(k)) + I(k)``, ``I(k+1) = I(k) + Kp Ts/Ti (r(k) - y(k))``
+    with ``y(k) = Ks C_p x(k) + v(k)``: both inputs enter through the error, with opposite
+    signs; ``u(k)`` is the state ``u(k-1)`` of the next sample (or, without loop delay, drives
+    the plant at once).
+
+    Returns
+    -------
+    M : ndarray, shape (n, n)
+    B : ndarray, shape (n, 2)
+    C : ndarray, shape (n,)
+    """
     c = config
     d = c.delay
     Ad, Bd = plant_zoh(c.motor, c.Ts)
@@ -70,7 +98,7 @@ def closed_loop_matrix(config: LoopConfig) -> NDArray[np.float64]:
     Bd = Bd * c.actuator_gain
     Kp, ki = c.controller.Kp, c.controller.Kp * c.Ts / c.controller.Ti
     Cy = c.sensor_gain * np.asarray(c.motor.state_space()[2], dtype=float)
-    iI = nx  # the integrator's index
+    iI = nx  # the integrator's index; u(k-1) .. u(k-d) follow it
     n = nx + 1 + d
     M = np.zeros((n, n))
     # u(k) = -Kp Ks C x + I  (reference and noise are inputs, not states)
@@ -85,7 +113,16 @@ def closed_loop_matrix(config: LoopConfig) -> NDArray[np.float64]:
         M[iI + 1] = u_row
         for j in range(1, d):
             M[iI + 1 + j, iI + j] = 1.0
-    return M
+    err = np.array([1.0, -1.0])  # d e / d [dither, noise]
+    B = np.zeros((n, 2))
+    if d >= 1:
+        B[iI + 1] = Kp * err
+    else:
+        B[:nx] = np.outer(Bd, Kp * err)
+    B[iI] = ki * err
+    C = np.zeros(n)
+    C[:nx] = Cy.ravel()
+    return M, B, C
 
 
 def spectral_radius(config: LoopConfig) -> float:
