@@ -69,7 +69,7 @@ from .outputerror import OEModel, fit_oe
 from .parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
 from .schemes import UNKNOWN, SchemeResult
 from .sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
-from .signatures import FaultFamily, fit_switched, learn_family, tangent_family
+from .signatures import FaultFamily, SwitchedFit, fit_switched, learn_family, tangent_family
 from .simulation import LoopConfig, SimRecord
 
 __all__ = [
@@ -273,31 +273,27 @@ def _plant_decision(model: StructuredModel, r0, phi, span, t0s, sel=slice(None))
     Returns the code, the fit and the index of its best point in the full grid.  A local fit
     whose best point is at the edge of its window is redone on the full grid.
     """
-    grid = model.grid[sel]
-    fit = fit_switched(
-        r0,
-        phi,
-        span,
-        t0s,
-        model.family,
-        model.oe.theta,
-        grid,
-        hypotheses=tuple(h[sel] for h in model.hypotheses),
-        check=False,
-    )
-    base = sel.start or 0
-    if grid.size < model.grid.size and fit.index in (0, grid.size - 1):
-        fit = fit_switched(
+
+    h0, h1, h2 = model.hypotheses
+
+    def fit_on(s: slice) -> SwitchedFit:
+        return fit_switched(
             r0,
             phi,
             span,
             t0s,
             model.family,
             model.oe.theta,
-            model.grid,
-            hypotheses=model.hypotheses,
+            model.grid[s],
+            hypotheses=(h0[s], h1[s], h2[s]),
             check=False,
         )
+
+    grid = model.grid[sel]
+    fit = fit_on(sel)
+    base = sel.start or 0
+    if grid.size < model.grid.size and fit.index in (0, grid.size - 1):
+        fit = fit_on(slice(None))
         base = 0
     index = base + fit.index
     s2 = model.oe.sigma**2
