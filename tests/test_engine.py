@@ -13,6 +13,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
+from _golden import assert_experiments_match, assert_montecarlo_matches
 
 from fdi_repro import experiments as ex
 from fdi_repro.arx import regressor_matrix
@@ -39,64 +40,19 @@ def ref():
     return np.load(DATA)
 
 
-def _rel(a, b):
-    """Largest deviation relative to the signal's own scale (max |b|)."""
-    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
-
-
 def test_paper_runs_equal_the_numpy_engine(s, ref):
-    """F1a, F1b and nominal at the book's seeds 7, 8, 9: continuous signals within 1e-9 of the
-    pre-kernel implementation (tests/data/make_reference_numpy.py, run on commit a9a3407),
-    every decision identical."""
+    """F1a, F1b and nominal at the book's seeds 7, 8, 9 against the pre-kernel implementation
+    (tests/data/make_reference_numpy.py, run on commit a9a3407 on another machine): continuous
+    signals within the tolerances of tests/_golden.py, every decision identical."""
     names = [str(n) for n in ref["names"]]
     seeds = [int(x) for x in ref["seeds"]]
-    res = ex.run_experiments(names, seeds, s)
-    np.testing.assert_array_equal(res.record.y, ref["y"])  # the simulation is bit-identical
-    np.testing.assert_array_equal(res.record.u, ref["u"])
-    np.testing.assert_array_equal(res.record.x, ref["x"])
-    for key in ("theta", "tau", "cd", "an", "fm", "scores"):
-        assert _rel(getattr(res, key), ref[key]) < 1e-9, key
-    for key in ("fd", "onset", "fi"):
-        np.testing.assert_array_equal(getattr(res, key), ref[key], err_msg=key)
-    assert res.onset.any() and (res.fi != 0).any()  # the comparison is not vacuous
+    assert_experiments_match(ex.run_experiments(names, seeds, s), ref)
 
 
 def test_monte_carlo_table_equals_the_numpy_engine(ref):
     """The per-run table of every variant whose definition did not change since the numpy
     engine (t2+q and signal-pca now use limits of their own statistic, limit-window is new)."""
-    from fdi_repro import montecarlo as mc
-
-    same = (
-        "paper",
-        "projection",
-        "secant",
-        "limit-mean",
-        "limit-chi2",
-        "no-feedback",
-        "constant-forgetting",
-    )
-    r = mc.run_montecarlo(
-        20, seed=7, plan=mc.build_plan(variants=same, s=ex.setup(diagnosis=ALARM))
-    )
-    keep = np.isin(ref["mc_variant"], same)
-    assert keep.sum() == r.table["variant"].size
-    for key, v in r.table.items():
-        if "mc_" + key not in ref:
-            continue  # a column added since (correct_fraction)
-        want = ref["mc_" + key][keep]
-        if v.dtype == object or v.dtype.kind in "biu":
-            np.testing.assert_array_equal(np.asarray(v).astype(want.dtype), want, err_msg=key)
-        else:
-            np.testing.assert_array_equal(np.isnan(v), np.isnan(want), err_msg=key)
-            fin = np.isfinite(want)
-            if fin.any():
-                assert _rel(v[fin], want[fin]) < 1e-9, key
-    for m in ("T2", "constant-forgetting T2"):
-        for part in ("nominal_region", "after_fault", "fault_window"):
-            want = ref[f"mcroc_{m}_{part}"]
-            fin = np.isfinite(want)
-            np.testing.assert_array_equal(np.isfinite(r.roc[m][part]), fin)
-            assert _rel(r.roc[m][part][fin], want[fin]) < 1e-9
+    assert_montecarlo_matches(ref, ex.setup(diagnosis=ALARM))
 
 
 def test_batch_equals_one_at_a_time_bit_for_bit(s):
