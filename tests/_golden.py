@@ -20,7 +20,13 @@ The tolerances are about 50 and 30 times those, far below any change of the algo
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
+
+#: Outputs of the pre-kernel (numpy) implementation, recorded on another machine
+#: (tests/data/make_reference_numpy.py, commit a9a3407).
+REFERENCE = Path(__file__).parent / "data" / "reference_numpy_engine.npz"
 
 #: Loop signals (r, y, u, x): relative to max |reference|.
 RTOL_SIGNAL = 1e-12

@@ -13,7 +13,7 @@ from pathlib import Path
 import numba
 import numpy as np
 import pytest
-from _golden import assert_experiments_match, assert_montecarlo_matches
+from _golden import REFERENCE, assert_experiments_match, assert_montecarlo_matches
 
 from fdi_repro import experiments as ex
 from fdi_repro.arx import regressor_matrix
@@ -21,9 +21,6 @@ from fdi_repro.detection import WindowDetector, alarm_sequence, centroid_statist
 from fdi_repro.diagnosis import DiagnosisConfig, diagnose, online_arx
 from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.simulation import LoopConfig, simulate
-
-DATA = Path(__file__).parent / "data" / "reference_numpy_engine.npz"
-
 
 #: The reference engine isolated while the alarm was on: the default until the readings search
 #: made it "latched" (fdi_repro.readings).
@@ -37,7 +34,7 @@ def s():
 
 @pytest.fixture(scope="module")
 def ref():
-    return np.load(DATA)
+    return np.load(REFERENCE)
 
 
 def test_paper_runs_equal_the_numpy_engine(s, ref):

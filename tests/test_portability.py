@@ -16,6 +16,7 @@ import contextlib
 import numpy as np
 import pytest
 from _golden import (
+    REFERENCE,
     RTOL_SIGNAL,
     assert_experiments_match,
     assert_montecarlo_matches,
@@ -29,9 +30,7 @@ from fdi_repro.diagnosis import DiagnosisConfig
 
 @pytest.fixture(scope="module")
 def ref():
-    from test_engine import DATA
-
-    return np.load(DATA)
+    return np.load(REFERENCE)
 
 
 @contextlib.contextmanager
