@@ -109,7 +109,7 @@ def pi_step(
     integ : ndarray, shape (N,)
         The same array as the input, now holding ``I(k+1)``.
     """
-    from . import kernels
+    from ._engine import loop as _loop
     from ._validate import as_finite_array
 
     if scheme not in ANTIWINDUP_SCHEMES:
@@ -135,7 +135,7 @@ def pi_step(
     if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
         raise ValueError(f"u_min must be < u_max (finite), got {u_min!r}, {u_max!r}")
     u = np.empty(n)
-    kernels.pi_rows(
+    _loop.pi_rows(
         e, integ, coeffs[0], coeffs[1], coeffs[2], lo, hi, ANTIWINDUP_SCHEMES.index(scheme), u
     )
     return u, integ

@@ -13,7 +13,7 @@ ellipse of eq. (7), ``c_1^2/lambda_1 + c_2^2/lambda_2 <= T^2_alpha``.
 * ``fd(k) = cd(k) > limit``; its rising edge ``onset`` is the detection instant ``k_f``.
 
 One implementation, three interfaces: the window mean, the T^2 of the centroid and the latch are
-the compiled steps of :mod:`fdi_repro.kernels`, run over whole records by
+the compiled steps of :mod:`fdi_repro._engine`, run over whole records by
 :func:`window_centroids` / :func:`centroid_statistic` / :func:`alarm_sequence` (off-line), one
 sample per call by :class:`WindowDetector` (on-line, batched over runs), and inside the
 diagnosis loop (:func:`fdi_repro.diagnosis.online_arx`).  Fed the same samples, the three give
@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import kernels
+from ._engine import window as _window
 from ._validate import as_finite_array, check_int, check_positive
 from .pca import PCAModel
 
@@ -80,7 +80,7 @@ def window_centroids(scores: ArrayLike, L: int) -> tuple[np.ndarray, np.ndarray]
         raise ValueError(f"L = {L} is longer than the data (K = {K} samples in scores)")
     flat = np.ascontiguousarray(arr.reshape((-1,) + arr.shape[-2:]))
     cent = np.empty_like(flat)
-    kernels.centroid_series(flat, L, cent)
+    _window.centroid_series(flat, L, cent)
     cent[:, : L - 1] = 0.0
     valid = np.broadcast_to(np.arange(K) >= L - 1, arr.shape[:-1]).copy()
     return cent.reshape(arr.shape), valid
@@ -193,7 +193,7 @@ def latch(exceed: ArrayLike, counted: ArrayLike, rearm: int = 1) -> np.ndarray:
     rearm = check_int(rearm, "rearm", minimum=1)
     K = ex.shape[-1]
     onset = np.zeros((ex.size // K, K) if K else (0, 0), dtype=bool)
-    kernels.alarm_series(
+    _window.alarm_series(
         np.ascontiguousarray(ex.reshape(onset.shape)),
         np.ascontiguousarray(ok.reshape(onset.shape)),
         rearm,
@@ -208,7 +208,7 @@ class WindowDetector:
     Like a Kalman-filter object, it holds state and is advanced one sample at a time with
     :meth:`step`.  The state of each run is a ring buffer of the last ``L`` score vectors
     (shape ``(N, L, a)``), the ring position, the number of samples in the window and the
-    alarm latch.  Each step is the compiled detector step of :mod:`fdi_repro.kernels`.
+    alarm latch.  Each step is the compiled detector step of :mod:`fdi_repro._engine`.
 
     Parameters
     ----------
@@ -365,7 +365,7 @@ class WindowDetector:
         cd = np.empty(self._N)
         fd = np.empty(self._N, dtype=bool)
         onset = np.empty(self._N, dtype=bool)
-        kernels.detector_rows(
+        _window.detector_rows(
             x,
             np.ascontiguousarray(act),
             self._mean,

@@ -1,6 +1,6 @@
 """The on-line diagnosis loop of paper III.C: VFF-RLS -> sliding-window PCA -> influence matrix.
 
-Per sample ``k`` (one compiled loop over time, runs in parallel; :mod:`fdi_repro.kernels`):
+Per sample ``k`` (one compiled loop over time, runs in parallel; :mod:`fdi_repro._engine`):
 
 1. VFF-RLS updates ``theta(k)`` of ARX(3, 2, 6) from ``(r, y)`` (II.C, :mod:`fdi_repro.rls`);
 2. after start-up, the window detector tests the centroid of the last ``L = 15`` projected
@@ -40,7 +40,8 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import kernels
+from ._engine import isolation as _isolation
+from ._engine import online as _online
 from ._validate import check_int, check_positive, check_probability
 from .arx import ARXOrder
 from .isolation import InfluenceMatrix
@@ -346,7 +347,7 @@ def open_loop_estimates(
     sched: _ScheduleArgs = _schedule_args(cfg.schedule_for(record.Ts))
     theta = np.empty((N, K - keep_from, m))
     no = np.zeros((0, K))
-    kernels.online_series(
+    _online.online_series(
         np.ascontiguousarray(record.y),
         np.ascontiguousarray(record.r),
         order.na,
@@ -613,7 +614,7 @@ def online_arx(
     tau = np.empty((T * N, K))
     fd = np.empty((R, K), dtype=bool)
     onset = np.empty((R, K), dtype=bool)
-    kernels.online_series(
+    _online.online_series(
         np.ascontiguousarray(record.y),
         np.ascontiguousarray(record.r),
         order.na,
@@ -729,9 +730,9 @@ def isolation_signals(
         if prior_onset is not None:
             active = active | np.asarray(prior_onset, dtype=bool).reshape(N, 1)
     dev = {
-        "sample": kernels.DEV_SAMPLE,
-        "window": kernels.DEV_WINDOW,
-        "since-onset": kernels.DEV_SINCE_ONSET,
+        "sample": _isolation.DEV_SAMPLE,
+        "window": _isolation.DEV_WINDOW,
+        "since-onset": _isolation.DEV_SINCE_ONSET,
     }[cfg.deviation]
     p = imx.p
     record_from = check_int(record_from, "record_from", minimum=0)
@@ -740,7 +741,7 @@ def isolation_signals(
     an = np.empty((N, K - record_from, p))
     fm = np.empty((N, K - record_from, p))
     fi = np.empty((N, K), dtype=np.int64)
-    kernels.isolate_series(
+    _isolation.isolate_series(
         np.ascontiguousarray(theta),
         np.ascontiguousarray(imx.theta_nom),
         T,

@@ -67,7 +67,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import kernels
+from ._engine import isolation as _isolation
 from ._validate import as_finite_array
 from .scenarios import fault_label
 
@@ -182,7 +182,8 @@ def _isolate(
     check: bool = True,
     angles: bool = True,
 ) -> tuple[np.ndarray, ...]:
-    """The compiled per-sample isolation (:func:`fdi_repro.kernels.isolate_rows`) on ``D (..., m)``.
+    """The compiled per-sample isolation (:func:`fdi_repro._engine.isolation.isolate_rows`) on
+    ``D (..., m)``.
 
     Returns ``(an, fm, index, sign, angle, magnitude)`` with shapes ``(..., p)`` for the first
     two and ``(...)`` for the others (see the kernel).  Raises if the magnitudes overflow
@@ -201,7 +202,7 @@ def _isolate(
     angle = np.empty(B)
     mag = np.empty(B)
     with np.errstate(all="ignore"):
-        kernels.isolate_rows(
+        _isolation.isolate_rows(
             flat,
             np.ascontiguousarray(unit),
             np.ascontiguousarray(norms),

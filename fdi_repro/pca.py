@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from . import kernels
+from ._engine import window as _window
 from ._validate import as_finite_array, check_int, check_positive, check_probability
 
 __all__ = [
@@ -180,7 +180,7 @@ class PCAModel:
         arr = self._check_theta(theta)
         flat = np.ascontiguousarray(arr.reshape(-1, self.n_features))
         out = np.empty((flat.shape[0], self.n_components))
-        kernels.scores_series(
+        _window.scores_series(
             flat,
             np.ascontiguousarray(self.mean),
             1.0 / self.scale,
@@ -208,7 +208,7 @@ class PCAModel:
             raise ValueError(f"scores must have last dimension a = {a}, got shape {arr.shape}")
         flat = np.ascontiguousarray(arr.reshape(-1, a))
         out = np.empty(flat.shape[0])
-        kernels.t2_series(flat, 1.0 / self.eigenvalues[:a], out)
+        _window.t2_series(flat, 1.0 / self.eigenvalues[:a], out)
         return out.reshape(arr.shape[:-1])[()]  # a float for a single vector
 
     def t2(self, theta: ArrayLike) -> np.ndarray:

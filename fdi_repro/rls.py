@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import kernels
+from ._engine import rls as _rls
 from ._validate import as_finite_array, check_int, check_positive, check_probability
 
 __all__ = ["ForgettingSchedule", "RLSResult", "RecursiveLeastSquares", "rls"]
@@ -162,7 +162,7 @@ class ForgettingSchedule:
                 f"k and k_f must broadcast, got shapes {np.shape(k)} and {np.shape(k_f)}"
             ) from None
         out = np.empty(kk.size)
-        kernels.tau_values(
+        _rls.tau_values(
             np.ascontiguousarray(kk, dtype=np.int64).ravel(),
             np.ascontiguousarray(kf, dtype=np.int64).ravel(),
             *self.kernel_args(),
@@ -226,7 +226,7 @@ class RecursiveLeastSquares:
     ``k`` and the latest detection sample ``k_f`` of each run) and advances one sample per
     :meth:`step`.  The on-line diagnosis loop calls :meth:`fault_detected` at a detection onset
     so that the forgetting schedule switches to its post-fault law from that sample on.  Each
-    step runs the compiled update of :mod:`fdi_repro.kernels`, the one :func:`rls` and the
+    step runs the compiled update of :mod:`fdi_repro._engine`, the one :func:`rls` and the
     diagnosis loop run, so a record processed step by step gives the same numbers, bit for bit.
 
     Parameters
@@ -350,7 +350,7 @@ class RecursiveLeastSquares:
             lam = 1.0 - 1.0 / self.tau
         used = np.empty(n)
         guarded = np.empty(n, dtype=bool)
-        kernels.rls_rows(
+        _rls.rls_rows(
             self.theta,
             self.P,
             np.ascontiguousarray(phi),
@@ -441,7 +441,7 @@ def rls(
     tau = np.empty((n, K))
     guarded = np.zeros((n, K), dtype=bool)
     P = np.empty((n, m, m))
-    kernels.rls_series(
+    _rls.rls_series(
         np.ascontiguousarray(Phi),
         np.ascontiguousarray(y),
         th0,

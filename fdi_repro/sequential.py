@@ -31,8 +31,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._engine.sequential import cusum_kernel, episodes_kernel
 from ._validate import as_finite_array, check_int, check_positive
-from .kernels import cusum_kernel, episodes_kernel
 
 __all__ = [
     "variance_llr",
@@ -139,7 +139,8 @@ def cusum(llr: ArrayLike, start: int = 0) -> tuple[NDArray[np.float64], NDArray[
 def alarm_episodes(
     stats: ArrayLike, thresholds: ArrayLike
 ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], NDArray[np.int64]]:
-    """Alarm episodes of several CUSUM channels (see :func:`fdi_repro.kernels.episodes_kernel`).
+    """Alarm episodes of several CUSUM channels (see
+    :func:`fdi_repro._engine.sequential.episodes_kernel`).
 
     Parameters
     ----------

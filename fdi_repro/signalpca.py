@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels
+from ._engine import window as _window
 from ._validate import check_int
 from .detection import alarm_sequence
 from .diagnosis import DiagnosisConfig
@@ -69,7 +69,7 @@ class SignalPCADetector:
             raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
         out = np.empty(record.y.shape)
         m = self.pca
-        kernels.signal_t2_series(
+        _window.signal_t2_series(
             np.ascontiguousarray(record.r),
             np.ascontiguousarray(record.y),
             np.ascontiguousarray(record.u),

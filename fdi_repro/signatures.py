@@ -38,9 +38,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
+from ._engine.signatures import switched_response_kernel, switched_rss_kernel
 from ._validate import as_finite_array, check_int, check_positive
 from .arx import ARXOrder, fit_arx, regressor_matrix
-from .kernels import switched_response_kernel, switched_rss_kernel
 from .outputerror import PLANT_ORDER, oe_simulate
 from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
@@ -325,7 +325,7 @@ def fit_switched(
     """Fit ``(gamma, t0)`` of a :class:`FaultFamily` to the OE residual over ``span``.
 
     The residual sum of squares is evaluated on the ``grid`` of sizes for every candidate
-    switch sample (:func:`fdi_repro.kernels.switched_rss_kernel`); the best grid point is
+    switch sample (:func:`fdi_repro._engine.signatures.switched_rss_kernel`); the best grid point is
     refined by the vertex of the parabola through it and its two neighbours (kept only if it
     lowers the sum).
 

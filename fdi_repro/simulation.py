@@ -32,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kernels
+from ._engine import loop as _loop
 from ._validate import check_int, check_positive
 from .controller import ANTIWINDUP_SCHEMES, PIController, RelayLaw
 from .plant import MOTOR_PARAMETERS, DCMotor, Plant, check_plant, plant_zoh
@@ -481,7 +481,7 @@ def simulate(
     r = np.empty((n, K))
     v = np.empty((n, K))
     for j, (c, g) in enumerate(zip(cfgs, gens)):
-        kernels.draw_noise(
+        _loop.draw_noise(
             g, c.reference, math.sqrt(c.dither_var), math.sqrt(c.noise_var), r[j], v[j]
         )
 
@@ -517,13 +517,13 @@ def simulate(
     if law is None:
         code, h, eps = ANTIWINDUP_SCHEMES.index(ctrl.antiwindup), 0.0, 0.0
     else:
-        code, h, eps = kernels.LAW_RELAY, law.h, law.eps
+        code, h, eps = _loop.LAW_RELAY, law.h, law.eps
         ctrl = replace(ctrl, u_min=law.u_min, u_max=law.u_max)
 
     y_out = np.empty((n, K))
     u_out = np.empty((n, K))
     x_out = np.empty((n, K, nx))
-    kernels.simulate_loop(
+    _loop.simulate_loop(
         r,
         v,
         x0,

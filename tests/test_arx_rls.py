@@ -5,7 +5,7 @@ import pytest
 from _match import whole as _msg
 from filterpy.kalman import KalmanFilter
 
-from fdi_repro import kernels
+from fdi_repro._engine import rls as _rls
 from fdi_repro.arx import ARXOrder, arx_tf, fit_arx, predict_arx, regressor_matrix, simulate_arx
 from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.simulation import LoopConfig, simulate
@@ -184,10 +184,10 @@ def test_law_table_holds_every_phase_of_the_schedule(forgetting):
     else:
         args = (forgetting, *ForgettingSchedule().kernel_args())
         startup, recover = ForgettingSchedule().startup_steps, -1
-    tab = kernels._law_table(K, *args)
+    tab = _rls._law_table(K, *args)
     assert tab.shape == (K + 2, 3)  # rows 0 .. K-1, then PHASE_NOMINAL and PHASE_STARTUP
     k, kf = (a.ravel() for a in np.meshgrid(np.arange(K), np.arange(-1, K)))
-    rows = tab[[kernels._phase(a, b, startup, recover) for a, b in zip(k, kf, strict=True)]]
+    rows = tab[[_rls._phase(a, b, startup, recover) for a, b in zip(k, kf, strict=True)]]
     if isinstance(forgetting, ForgettingSchedule):
         tau, lam = forgetting.tau(k, kf), forgetting.lam(k, kf)
         # and the closed form of each phase (k - k_f samples after a detection in force)

@@ -1,4 +1,4 @@
-"""The compiled engine (fdi_repro.kernels) against the numpy engine it replaced, and its
+"""The compiled engine (fdi_repro._engine) against the numpy engine it replaced, and its
 invariances: batch, threads and chunking; the step-wise objects against the whole-record
 kernels; input validation before any kernel is called."""
 
@@ -247,6 +247,72 @@ def test_numba_cache_dir_works_with_a_read_only_package(tmp_path):
             p.chmod(0o755 if p.is_dir() else 0o644)
 
 
+STALE_PROBE = """
+import sys
+
+import numpy as np
+from fdi_repro.diagnosis import DiagnosisConfig, open_loop_estimates
+from fdi_repro.simulation import LoopConfig, SimRecord
+
+K = 120
+gen = np.random.default_rng(0)
+r = 0.5 + 0.1 * gen.standard_normal((1, K))
+y = np.convolve(r[0], [0.0, 0.3, 0.2], "full")[:K][None] + 0.01 * gen.standard_normal((1, K))
+rec = SimRecord(
+    t=np.arange(K) * 1.0, r=r, y=y, u=r.copy(), x=np.zeros((1, K, 2)),
+    fault=np.zeros((1, K), np.int8), configs=(LoopConfig(),), seeds=(0,),
+)
+np.save(sys.argv[1], open_loop_estimates(rec, DiagnosisConfig()))
+"""
+
+
+@pytest.mark.parametrize("where", ["package", "NUMBA_CACHE_DIR"])
+def test_an_edited_callee_recompiles_its_callers(tmp_path, where):
+    """numba checks a cached kernel against its own file only: ``online_series`` (online.py)
+    compiles ``_rls_update`` (rls.py) into its machine code.  After ``rls.py`` changes, a fresh
+    process must run the edited update (the engine's cache guard drops the stale files)."""
+    pkg = tmp_path / "site"
+    shutil.copytree(
+        Path(__file__).parents[1] / "fdi_repro",
+        pkg / "fdi_repro",
+        ignore=shutil.ignore_patterns("__pycache__"),
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "NUMBA_DISABLE_JIT")}
+    env["PYTHONPATH"] = str(pkg)
+    cache = tmp_path / "cache"
+    if where == "NUMBA_CACHE_DIR":
+        env["NUMBA_CACHE_DIR"] = str(cache)
+    probe = tmp_path / "probe.py"
+    probe.write_text(STALE_PROBE)
+
+    def estimates(name, **extra):
+        subprocess.run(
+            [sys.executable, str(probe), str(tmp_path / name)],
+            env={**env, **extra},
+            check=True,
+            cwd=tmp_path,
+            capture_output=True,
+        )
+        return np.load(tmp_path / name)
+
+    before = estimates("before.npy")
+    compiled = [*(pkg / "fdi_repro").rglob("*.nbi"), *cache.rglob("*.nbi")]
+    assert any(p.name.startswith("online.online_series") for p in compiled)
+    callee = pkg / "fdi_repro" / "_engine" / "rls.py"
+    text = callee.read_text()
+    assert text.count("gain = (y - pt) * inv_den") == 1
+    callee.write_text(text.replace("gain = (y - pt) * inv_den", "gain = 0.5 * (y - pt) * inv_den"))
+    after = estimates("after.npy")
+    python = estimates("python.npy", NUMBA_DISABLE_JIT="1")  # the edited source, interpreted
+    assert not np.allclose(after, before)
+    np.testing.assert_allclose(after, python, rtol=1e-9, atol=1e-12)
+    if where == "NUMBA_CACHE_DIR":
+        assert len(list(cache.glob("_engine_*/fdi-repro-engine.stamp"))) == 1
+        assert not any((pkg / "fdi_repro").rglob("*.nbi"))
+    else:
+        assert (pkg / "fdi_repro" / "_engine" / "__pycache__" / "fdi-repro-engine.stamp").is_file()
+
+
 @pytest.mark.parametrize(
     "call, name",
     [
@@ -338,18 +404,23 @@ def test_threshold_as_a_number_or_a_callable(s):
 
 
 ONE_SIGNATURE = """
+import importlib
+import pkgutil
+
 import numba
-from fdi_repro import kernels
+from fdi_repro import _engine
 from fdi_repro.experiments import run_experiments, setup
 from fdi_repro.results import reproduce
 
 s = setup()
 run_experiments(["F1a", "F1b"], [7, 7], s)
 reproduce(7, seeds=())
-for name in dir(kernels):
-    f = getattr(kernels, name)
-    if isinstance(f, numba.core.registry.CPUDispatcher) and len(f.signatures) > 1:
-        print(name, len(f.signatures))
+for info in pkgutil.iter_modules(_engine.__path__):
+    module = importlib.import_module(f"fdi_repro._engine.{info.name}")
+    for name in dir(module):
+        f = getattr(module, name)
+        if isinstance(f, numba.core.registry.CPUDispatcher) and len(f.signatures) > 1:
+            print(info.name, name, len(f.signatures))
 """
 
 

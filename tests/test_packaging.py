@@ -100,7 +100,7 @@ def _module_level(source: str) -> set[str]:
 
 
 def test_the_package_needs_only_its_dependencies():
-    paths = list((ROOT / "fdi_repro").glob("*.py"))
+    paths = list((ROOT / "fdi_repro").rglob("*.py"))
     top = _distributions(set().union(*(_module_level(p.read_text()) for p in paths)))
     assert top <= CORE, (
         f"imported by fdi_repro at module level but not in dependencies: {top - CORE}"
