@@ -117,7 +117,7 @@ sphinx:
     autodoc_member_order: bysource
     # Type hints go to the parameter list, not the signature: dataclass defaults made by a
     # factory print as `<factory>`, which is no Python expression, and a signature that does not
-    # parse is printed raw (`~fdi_repro.plant.DCMotor`).
+    # parse is printed raw (`~fdi_repro.loop.plant.DCMotor`).
     autodoc_typehints: description
     autodoc_typehints_description_target: documented_params
     autodoc_typehints_format: short

@@ -34,8 +34,8 @@ import numpy as np
 from fdi_repro.arx import ARXOrder, regressor_matrix
 from fdi_repro.diagnosis import diagnose
 from fdi_repro.experiments import experiment_config, setup
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.rls import ForgettingSchedule, rls
-from fdi_repro.simulation import LoopConfig, simulate
 
 ORDER = ARXOrder()
 ROOT = Path(__file__).resolve().parents[1]

@@ -36,10 +36,10 @@ from fdi_repro.arx import fit_arx
 from fdi_repro.evaluation import evaluate_scenario
 from fdi_repro.experiments import DEFAULT_SEED, FAULT_TIME
 from fdi_repro.information import separability_rate
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.montecarlo import parse_scenario, run_seed
 from fdi_repro.outputerror import PLANT_ORDER
 from fdi_repro.signatures import learn_family
-from fdi_repro.simulation import LoopConfig, simulate
 from fdi_repro.structured import StructuredConfig, fit_structured, run_structured
 
 

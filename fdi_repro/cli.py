@@ -284,10 +284,10 @@ def _split(values):
 def _montecarlo(args: argparse.Namespace) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     from ._validate import check_int, check_positive
+    from .loop.scenarios import DEFAULT_SCENARIOS, check_scenarios
     from .mcplots import write_outputs
     from .mcsummary import headline
     from .montecarlo import build_plan, run_montecarlo
-    from .scenarios import DEFAULT_SCENARIOS, check_scenarios
     from .variants import DEFAULT_VARIANTS, check_variants
 
     runs = check_int(args.runs, "--runs", minimum=1)
@@ -317,10 +317,10 @@ def _reproduce(args: argparse.Namespace) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     from . import figures
     from .diagnosis import DiagnosisConfig
+    from .loop.scenarios import fault_label
+    from .loop.simulation import LoopConfig
     from .outputs import write_text
     from .results import comparison_markdown, dumps, reproduce
-    from .scenarios import fault_label
-    from .simulation import LoopConfig
 
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
@@ -359,10 +359,10 @@ def _reproduce_structured(args: argparse.Namespace, loop) -> int:
     """``reproduce --scheme structured``: the paper's two faults diagnosed by the structured
     scheme, beside the paper's reported numbers."""
     from .experiments import PAPER, experiment_config
+    from .loop.simulation import simulate
     from .metrics import run_metrics
     from .outputs import write_json, write_text
     from .schemefigures import fig_structured
-    from .simulation import simulate
     from .structured import fit_structured, run_structured, structured_signals
 
     out = Path(args.out)

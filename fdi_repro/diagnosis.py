@@ -45,6 +45,7 @@ from ._engine import online as _online
 from ._validate import check_int, check_positive, check_probability
 from .arx import ARXOrder
 from .isolation import InfluenceMatrix
+from .loop.simulation import SimRecord
 from .pca import (
     PCAModel,
     fit_pca,
@@ -55,7 +56,6 @@ from .pca import (
     t2_limit_window,
 )
 from .rls import ForgettingSchedule, _schedule_args
-from .simulation import SimRecord
 
 __all__ = [
     "THRESHOLDS",

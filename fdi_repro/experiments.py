@@ -22,9 +22,9 @@ from ._validate import check_positive
 from .diagnosis import DiagnosisConfig, DiagnosisResult, NominalModel, diagnose, train_nominal
 from .influence import InfluenceSpec, InfluenceStudy, influence_for, influence_spec, influence_study
 from .isolation import InfluenceMatrix
+from .loop.scenarios import FAULT_TIME, Scenario
+from .loop.simulation import LoopConfig, simulate
 from .metrics import run_metrics
-from .scenarios import FAULT_TIME, Scenario
-from .simulation import LoopConfig, simulate
 
 __all__ = [
     "FAULT_TIME",
@@ -47,7 +47,7 @@ __all__ = [
 DEFAULT_SEED = 7
 
 #: The named experiments: the paper's two faults and the faults of its second influence vector,
-#: as :class:`fdi_repro.scenarios.Scenario` (the same objects the Monte Carlo runs).
+#: as :class:`fdi_repro.loop.scenarios.Scenario` (the same objects the Monte Carlo runs).
 EXPERIMENTS = {
     "nominal": Scenario("nominal", None),
     "F1a": Scenario("F1a", "R", 1.5),
@@ -97,7 +97,7 @@ def experiment_config(
 
     ``ramp`` [s] turns the abrupt fault ("R -> 1.5 R" at the fault time, the paper's) into a
     linear drift to the same final value over that many seconds
-    (:class:`fdi_repro.simulation.Fault`).
+    (:class:`fdi_repro.loop.simulation.Fault`).
     """
     if name not in EXPERIMENTS:
         raise ValueError(f"name must be one of {tuple(EXPERIMENTS)}, got {name!r}")
@@ -368,7 +368,7 @@ def run_configs(configs: Sequence[LoopConfig], seeds: Sequence[int], s: Setup) -
     """Simulate and diagnose loop configurations, batched: one run per (config, seed) pair.
 
     The on-line part of the scheme for any fault schedule (:func:`run_experiments` is this for
-    the named experiments).  ``configs`` are :class:`~fdi_repro.simulation.LoopConfig`,
+    the named experiments).  ``configs`` are :class:`~fdi_repro.loop.simulation.LoopConfig`,
     normally ``s.loop`` with a fault schedule (the off-line model in ``s`` describes ``s.loop``
     without faults), and ``seeds`` their noise seeds, of equal lengths.  With
     ``s.diagnosis.training == "same-run"`` the nominal model is re-fitted on the pooled nominal

@@ -1,7 +1,7 @@
 """The live explorer: one diagnosed run of any single fault, and a verdict on its isolation.
 
 :func:`explore` simulates the loop of paper Fig. 1 with one abrupt parametric fault (any
-parameter of :data:`~fdi_repro.simulation.FAULT_PARAMETERS`, any factor and time), diagnoses it
+parameter of :data:`~fdi_repro.loop.simulation.FAULT_PARAMETERS`, any factor and time), diagnoses it
 on-line (VFF-RLS, sliding-window PCA, influence-matrix isolation, Sec. II) and says in one
 sentence whether the scheme isolated it (:class:`Verdict`).  The off-line part of the scheme
 (nominal PCA model and influence matrix) depends only on the loop delay, the threshold mode and
@@ -28,7 +28,7 @@ from ._validate import check_choices, check_int, check_positive
 from .diagnosis import THRESHOLDS, DiagnosisConfig, DiagnosisResult, ThresholdMode
 from .experiments import DEFAULT_SEED, FAULT_TIME, RunSummary, Setup, run_configs, setup, summarize
 from .figures import fig_signals
-from .simulation import FAULT_PARAMETERS, LoopConfig
+from .loop.simulation import FAULT_PARAMETERS, LoopConfig
 
 __all__ = [
     "VERDICTS",
@@ -242,7 +242,7 @@ def explore(
     Parameters
     ----------
     parameter : str or None
-        Faulty parameter, one of :data:`~fdi_repro.simulation.FAULT_PARAMETERS`; None for a
+        Faulty parameter, one of :data:`~fdi_repro.loop.simulation.FAULT_PARAMETERS`; None for a
         fault-free run (then ``factor`` and ``fault_time`` are not used).
     factor : float
         New value / nominal value: > 0 and not 1 (1.5: a 50 % increase).

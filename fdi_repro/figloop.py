@@ -236,7 +236,7 @@ def fig_loop_delay(
 
     Three panels versus ``d`` [samples], from the rows of
     :func:`fdi_repro.loopdelay.delay_study`: the relay-tuned ``Kp`` by both PI rules of
-    :data:`fdi_repro.tuning.ZN_RULES` (the modified Ziegler–Nichols rule 0.4 Ku / 0.8 Tu, as
+    :data:`fdi_repro.loop.tuning.ZN_RULES` (the modified Ziegler–Nichols rule 0.4 Ku / 0.8 Tu, as
     the paper's ref. [1] presents it, and the original Ziegler–Nichols rule 0.45 Ku / Tu / 1.2)
     with the paper's 1.69; ``Ti`` by both rules with the paper's 6.42 s; the spectral radius of
     the linear closed loop with the paper's PI for ``R``, ``1.5 R`` (F1a) and ``0.5 R`` (F1b),

@@ -45,9 +45,9 @@ from scipy.linalg import solve_discrete_lyapunov
 from ._validate import check_choices, check_int, check_positive
 from .arx import ARXOrder, fit_arx, regressor_matrix
 from .isolation import InfluenceMatrix
-from .loopdelay import closed_loop_maps, spectral_radius
+from .loop.linear import closed_loop_maps, spectral_radius
+from .loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
 from .rls import ForgettingSchedule, rls
-from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
 __all__ = [
     "InfluenceStudy",
@@ -157,7 +157,7 @@ def influence_matrix(
     config : LoopConfig
         Nominal loop (its fault schedule is ignored).
     parameters : sequence of str
-        Names from :data:`fdi_repro.simulation.FAULT_PARAMETERS` (paper: ``("R", "Kp")``).
+        Names from :data:`fdi_repro.loop.simulation.FAULT_PARAMETERS` (paper: ``("R", "Kp")``).
     method : {"central", "secant"}
     step : float
         Relative perturbation ``h`` of the central difference (0 < h < 1).
@@ -350,7 +350,7 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
     stationary regime around the operating point: ``y`` and ``r`` have the mean ``r0`` (unit
     static gain), and the fluctuations are driven by the white dither (variance
     ``dither_var``) and sensor noise (``noise_var``) through the loop of
-    :func:`fdi_repro.loopdelay.closed_loop_matrix`.  With ``P`` the stationary state covariance
+    :func:`fdi_repro.loop.linear.closed_loop_matrix`.  With ``P`` the stationary state covariance
     (discrete Lyapunov equation ``P = M P M^T + B Sw B^T``), the covariances of the regressor
     follow from ``R_yy(t) = C M^t P C^T + C M^(t-1) B Sw D^T`` and
     ``E[y~(k) r~(k-t)] = C M^(t-1) B[:, 0] dither_var`` (``t >= 1``).  The regression has no
@@ -359,7 +359,8 @@ def asymptotic_theta(config: LoopConfig = LoopConfig(), order: ARXOrder = ARXOrd
 
     This is the fit that batch least squares on an infinitely long record of the linear loop
     returns (the estimate of :func:`fit_theta`, without its noise).  Any
-    :class:`~fdi_repro.plant.Plant` (the state of :func:`~fdi_repro.loopdelay.closed_loop_matrix`).
+    :class:`~fdi_repro.loop.plant.Plant` (the state of
+    :func:`~fdi_repro.loop.linear.closed_loop_matrix`).
 
     Returns
     -------

@@ -69,7 +69,7 @@ from numpy.typing import ArrayLike
 
 from ._engine import isolation as _isolation
 from ._validate import as_finite_array
-from .scenarios import fault_label
+from .loop.scenarios import fault_label
 
 __all__ = [
     "InfluenceMatrix",

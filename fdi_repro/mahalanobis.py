@@ -41,8 +41,8 @@ from scipy import stats
 from ._validate import as_finite_array, check_positive, check_probability
 from .diagnosis import DiagnosisConfig, NominalModel, diagnose
 from .isolation import InfluenceMatrix
+from .loop.simulation import SimRecord
 from .schemes import UNKNOWN, SchemeResult
-from .simulation import SimRecord
 
 __all__ = [
     "GaussianTemplates",

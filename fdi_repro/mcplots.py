@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .loop.scenarios import FAULT_TIME
 from .mcsummary import write_summary
 from .montecarlo import MonteCarloResult
-from .scenarios import FAULT_TIME
 
 if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn, not with the module
     from matplotlib.figure import Figure

@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validate import check_positive
 from .isolation import UNKNOWN
-from .scenarios import fault_label
+from .loop.scenarios import fault_label
 
 __all__ = [
     "first_onset_after",

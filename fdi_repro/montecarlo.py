@@ -1,6 +1,6 @@
 """Monte Carlo evaluation of the diagnosis scheme, beyond the paper's two single runs.
 
-The paper shows one run per fault.  Here every *scenario* (:mod:`fdi_repro.scenarios`: a fault,
+The paper shows one run per fault.  Here every *scenario* (:mod:`fdi_repro.loop.scenarios`: a fault,
 parameter and factor, or no fault) is simulated ``N`` times with independent noise, and every
 run is diagnosed by several *variants* of the scheme (:mod:`fdi_repro.variants`) on the **same**
 records, so that the comparisons are paired.  This module holds the plan (everything off-line,
@@ -9,7 +9,7 @@ summarises it with intervals and writes it, :mod:`fdi_repro.mcplots` draws it.
 
 Seeds and reproducibility
 -------------------------
-Run ``i`` of *every* scenario uses the seed :func:`~fdi_repro.scenarios.run_seed` ``(seed, i)``
+Run ``i`` of *every* scenario uses the seed :func:`~fdi_repro.loop.scenarios.run_seed` ``(seed, i)``
 (common random numbers): its dither and sensor noise, hence its first 840 s, are identical
 across scenarios, and every variant sees exactly the same record.  Results depend only on
 ``(seed, i)``, never on the number of workers, threads or the chunking.
@@ -89,9 +89,7 @@ from .diagnosis import (
 )
 from .experiments import DEFAULT_SEED, Setup, setup
 from .isolation import InfluenceMatrix
-from .pca import q_limit_window
-from .rls import ForgettingSchedule
-from .scenarios import (
+from .loop.scenarios import (
     DEFAULT_SCENARIOS,
     FAULT_TIME,
     Scenario,
@@ -100,8 +98,10 @@ from .scenarios import (
     parse_scenario,
     run_seed,
 )
+from .loop.simulation import LoopConfig, simulate
+from .pca import q_limit_window
+from .rls import ForgettingSchedule
 from .signalpca import SignalPCADetector, signal_pca_detector
-from .simulation import LoopConfig, simulate
 from .structured import StructuredModel, fit_structured, run_structured
 from .variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
 
@@ -283,7 +283,7 @@ def build_plan(
     Parameters
     ----------
     scenarios : sequence of scenario specs
-        Scenario specs (:func:`fdi_repro.scenarios.parse_scenario`), or one name.
+        Scenario specs (:func:`fdi_repro.loop.scenarios.parse_scenario`), or one name.
     variants : sequence of str or Variant
         Names from :data:`fdi_repro.variants.VARIANTS`, or new :class:`Variant` objects.
     s : Setup, optional
@@ -399,7 +399,7 @@ def run_chunk(
     scenario_index, run_index : array_like of int, shape (n,)
         Scenario (index into ``plan.scenarios``) and run number of each run.
     seed : int
-        Base seed: run ``i`` uses :func:`~fdi_repro.scenarios.run_seed` ``(seed, i)``.
+        Base seed: run ``i`` uses :func:`~fdi_repro.loop.scenarios.run_seed` ``(seed, i)``.
 
     Returns
     -------
@@ -715,12 +715,12 @@ def run_montecarlo(
     n_runs : int >= 1
         Runs per scenario.
     scenarios : sequence
-        Scenario specs (default :data:`~fdi_repro.scenarios.DEFAULT_SCENARIOS`); ignored when
+        Scenario specs (default :data:`~fdi_repro.loop.scenarios.DEFAULT_SCENARIOS`); ignored when
         ``plan`` is given.
     variants : sequence of str or Variant
         Default all of :data:`~fdi_repro.variants.VARIANTS`; ignored when ``plan`` is given.
     seed : int >= 0
-        Base seed (:func:`~fdi_repro.scenarios.run_seed`).
+        Base seed (:func:`~fdi_repro.loop.scenarios.run_seed`).
     workers : int >= 1
         Processes (``spawn``); chunks are the tasks, so results do not depend on it.  The
         compiled kernels already use every core (numba threads); more processes also run the

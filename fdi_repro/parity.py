@@ -2,7 +2,7 @@
 
 The supervision computer of Fig. 1 knows both the control error ``e(k) = r(k) - y(k)`` and the
 controller output ``u(k)`` it computed.  While the actuator is not saturated, the PI law of
-:mod:`fdi_repro.controller` (positional form, forward-Euler integral; the back-calculation
+:mod:`fdi_repro.loop.controller` (positional form, forward-Euler integral; the back-calculation
 term vanishes when ``u = v``) obeys the parity relation::
 
     eps_c(k) = u(k) - u(k-1) - Kp (e(k) - e(k-1)) - ki e(k-1) = 0,   ki = Kp Ts / Ti

@@ -25,7 +25,8 @@ from .experiments import (
 )
 from .influence import influence_for, influence_study
 from .isolation import InfluenceMatrix
-from .loopdelay import spectral_radius
+from .loop.linear import spectral_radius
+from .loop.simulation import LoopConfig, simulate
 from .metrics import run_metrics
 from .readings import (
     CLAIM_IDS,
@@ -39,7 +40,6 @@ from .readings import (
 )
 from .results import STATUSES, offline_statuses, relay_tuning
 from .rls import ForgettingSchedule
-from .simulation import LoopConfig, simulate
 
 __all__ = ["Runner"]
 

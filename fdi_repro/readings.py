@@ -3,11 +3,12 @@
 The paper leaves many implementation choices open.  Each open choice is an :class:`Axis` whose
 values cite the sentence of the paper they interpret; a *reading* picks one value per axis
 (:data:`AXES`; unnamed axes keep their default, the package's configuration).  A reading is
-nothing but a configuration of the existing objects — :class:`~fdi_repro.simulation.LoopConfig`,
-:class:`~fdi_repro.diagnosis.DiagnosisConfig` (with its
-:class:`~fdi_repro.rls.ForgettingSchedule`), an :class:`~fdi_repro.influence.InfluenceSpec`,
-the ``theta_nom`` choice and the faults' ramp — built by :meth:`Reading.parts`, so that the same
-reading can be run by hand through :func:`fdi_repro.results.reproduce` (:meth:`Reading.reproduce`).
+nothing but a configuration of the existing objects —
+:class:`~fdi_repro.loop.simulation.LoopConfig`, :class:`~fdi_repro.diagnosis.DiagnosisConfig`
+(with its :class:`~fdi_repro.rls.ForgettingSchedule`), an
+:class:`~fdi_repro.influence.InfluenceSpec`, the ``theta_nom`` choice and the faults' ramp — built
+by :meth:`Reading.parts`, so that the same reading can be run by hand through
+:func:`fdi_repro.results.reproduce` (:meth:`Reading.reproduce`).
 :class:`fdi_repro.readingrunner.Runner` evaluates readings over many seeds and
 :func:`fdi_repro.readingsearch.search` runs the stated design over the space.
 
@@ -40,19 +41,19 @@ from typing import Any
 
 import numpy as np
 
-from .controller import PIController
 from .diagnosis import DiagnosisConfig
 from .experiments import (
     FAULT_TIME,
     RunSummary,
 )
 from .influence import INFLUENCE_READINGS, InfluenceSpec
+from .loop.controller import PIController
+from .loop.scenarios import fault_label
+from .loop.simulation import LoopConfig
 from .metrics import wilson_interval
 from .pca import t2_limit_paper
 from .results import ROW_KEYS, STATUSES, fault_statuses
 from .rls import ForgettingSchedule
-from .scenarios import fault_label
-from .simulation import LoopConfig
 
 __all__ = [
     "AxisValue",

@@ -40,13 +40,13 @@ from .experiments import (
     summarize,
 )
 from .influence import InfluenceSpec
-from .loopdelay import spectral_radius, ultimate_gain
+from .loop.linear import spectral_radius, ultimate_gain
+from .loop.scenarios import fault_label
+from .loop.simulation import LoopConfig, simulate
+from .loop.tuning import relay_autotune
 from .metrics import fraction_summary
 from .outputs import to_jsonable
 from .pca import f_table_lookup, t2_factor
-from .scenarios import fault_label
-from .simulation import LoopConfig, simulate
-from .tuning import relay_autotune
 
 __all__ = [
     "Reproduction",

@@ -18,8 +18,8 @@ from matplotlib.figure import Figure
 
 from ._validate import check_int
 from .isolation import UNKNOWN
+from .loop.simulation import SimRecord
 from .schemes import SchemeResult
-from .simulation import SimRecord
 
 __all__ = ["fig_structured"]
 

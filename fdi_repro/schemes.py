@@ -26,7 +26,7 @@ import numpy as np
 
 from .diagnosis import DiagnosisConfig, NominalModel, diagnose
 from .isolation import UNKNOWN, InfluenceMatrix
-from .simulation import SimRecord
+from .loop.simulation import SimRecord
 
 __all__ = ["UNKNOWN", "SchemeResult", "run_paper"]
 

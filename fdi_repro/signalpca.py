@@ -20,8 +20,8 @@ from ._engine import window as _window
 from ._validate import check_int
 from .detection import alarm_sequence
 from .diagnosis import DiagnosisConfig
+from .loop.simulation import SimRecord
 from .pca import PCAModel, fit_pca, t2_limit_window
-from .simulation import SimRecord
 
 __all__ = ["SignalPCADetector", "signal_pca_detector", "lagged_signals"]
 

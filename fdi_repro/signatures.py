@@ -41,8 +41,8 @@ from scipy.interpolate import CubicSpline
 from ._engine.signatures import switched_response_kernel, switched_rss_kernel
 from ._validate import as_finite_array, check_int, check_positive
 from .arx import ARXOrder, fit_arx, regressor_matrix
+from .loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
 from .outputerror import PLANT_ORDER, oe_simulate
-from .simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
 __all__ = [
     "tangent_family",
@@ -171,7 +171,7 @@ def learn_family(
     loop : LoopConfig
         Nominal loop (its faults and sensor noise are ignored).
     parameter : str
-        One of :data:`fdi_repro.simulation.FAULT_PARAMETERS` acting on the plant dynamics
+        One of :data:`fdi_repro.loop.simulation.FAULT_PARAMETERS` acting on the plant dynamics
         (``Delta(t0) = 0`` is assumed: the switch sample's output is unaffected).
     factors : sequence of float
         Grid of fault sizes; 1 is added if missing.

@@ -65,12 +65,12 @@ from numpy.typing import NDArray
 from scipy import stats
 
 from ._validate import check_choices, check_int, check_positive, check_probability
+from .loop.simulation import LoopConfig, SimRecord
 from .outputerror import OEModel, fit_oe
 from .parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
 from .schemes import UNKNOWN, SchemeResult
 from .sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
 from .signatures import FaultFamily, SwitchedFit, fit_switched, learn_family, tangent_family
-from .simulation import LoopConfig, SimRecord
 
 __all__ = [
     "ABLATIONS",

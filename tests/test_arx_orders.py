@@ -13,8 +13,8 @@ from fdi_repro.arx import ARXOrder
 from fdi_repro.diagnosis import DiagnosisConfig
 from fdi_repro.experiments import DEFAULT_SEED, run_experiments, setup, summarize
 from fdi_repro.influence import influence_study
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.results import STATUSES, comparison, reproduce, to_json_dict
-from fdi_repro.simulation import LoopConfig, simulate
 
 ORDERS = [ARXOrder(2, 2, 6), ARXOrder(3, 2, 6), ARXOrder(4, 3, 6), ARXOrder(3, 2, 5)]
 

@@ -18,8 +18,8 @@ from fdi_repro import experiments as ex
 from fdi_repro.arx import regressor_matrix
 from fdi_repro.detection import WindowDetector, alarm_sequence, centroid_statistic
 from fdi_repro.diagnosis import DiagnosisConfig, diagnose, online_arx
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
-from fdi_repro.simulation import LoopConfig, simulate
 
 DATA = Path(__file__).parent / "data" / "reference_numpy_engine.npz"
 
@@ -226,7 +226,7 @@ def test_numba_cache_dir_works_with_a_read_only_package(tmp_path):
     cache = tmp_path / "cache"
     env = dict(os.environ, PYTHONPATH=str(pkg), NUMBA_CACHE_DIR=str(cache))
     code = (
-        "from fdi_repro.simulation import simulate, LoopConfig; "
+        "from fdi_repro.loop.simulation import simulate, LoopConfig; "
         "print(simulate(LoopConfig(duration=5.0), [0]).y.shape)"
     )
     try:
@@ -252,7 +252,7 @@ import sys
 
 import numpy as np
 from fdi_repro.diagnosis import DiagnosisConfig, open_loop_estimates
-from fdi_repro.simulation import LoopConfig, SimRecord
+from fdi_repro.loop.simulation import LoopConfig, SimRecord
 
 K = 120
 gen = np.random.default_rng(0)

@@ -18,7 +18,7 @@ from fdi_repro.influence import (
     influence_study,
     rls_steady_influence,
 )
-from fdi_repro.simulation import LoopConfig, simulate
+from fdi_repro.loop.simulation import LoopConfig, simulate
 
 # a low operating point keeps the actuator far from its limits: the simulated loop is linear
 LINEAR = LoopConfig(reference=0.25)

@@ -4,9 +4,10 @@ import control
 import numpy as np
 import pytest
 
-from fdi_repro.loopdelay import closed_loop_matrix, delay_study, spectral_radius, ultimate_gain
-from fdi_repro.plant import motor_tf
-from fdi_repro.simulation import LoopConfig
+from fdi_repro.loop.linear import closed_loop_matrix, spectral_radius, ultimate_gain
+from fdi_repro.loop.plant import motor_tf
+from fdi_repro.loop.simulation import LoopConfig
+from fdi_repro.loopdelay import delay_study
 
 
 @pytest.mark.parametrize("d", [0, 1, 5])

@@ -9,9 +9,9 @@ from scipy import optimize, stats
 
 from fdi_repro.arming import run_paper_settled, settled_arm
 from fdi_repro.experiments import setup
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.mahalanobis import GaussianTemplates, mahalanobis_glr, mahalanobis_isolation
 from fdi_repro.schemes import UNKNOWN
-from fdi_repro.simulation import LoopConfig, simulate
 
 OMEGA = np.array([[1.0, 0.2], [0.5, -1.0], [0.0, 0.3]])
 

@@ -8,6 +8,8 @@ import pytest
 from scipy.signal import lfilter
 
 from fdi_repro.arx import ARXOrder, fit_arx
+from fdi_repro.loop.plant import motor_tf
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.outputerror import (
     PLANT_ORDER,
     OEModel,
@@ -16,8 +18,6 @@ from fdi_repro.outputerror import (
     oe_simulate,
     steiglitz_mcbride,
 )
-from fdi_repro.plant import motor_tf
-from fdi_repro.simulation import LoopConfig, simulate
 
 ORDER = ARXOrder(2, 2, 3)
 THETA = np.array([-1.5, 0.6, 0.5, 0.3])  # F = 1 - 1.5 q^-1 + 0.6 q^-2 (poles 0.75 +- 0.19j)

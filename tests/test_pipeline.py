@@ -17,10 +17,10 @@ from fdi_repro.experiments import (
 )
 from fdi_repro.influence import fit_theta, influence_matrix, influence_study
 from fdi_repro.isolation import InfluenceMatrix
-from fdi_repro.plant import motor_tf
+from fdi_repro.loop.plant import motor_tf
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.results import comparison, reproduce
 from fdi_repro.rls import ForgettingSchedule, rls
-from fdi_repro.simulation import LoopConfig, simulate
 
 
 @pytest.fixture(scope="module")
@@ -37,7 +37,7 @@ def _closed_loop_arx(cfg: LoopConfig):
     """Oracle: the exact ARX of the noise-free linear loop r -> y, from python-control's ZOH.
 
     ``T(z) = L / (1 + L)`` with ``L = Ks Ka C(z) G(z) z^-d``, ``C = Kp + ki / (z - 1)`` (the PI
-    of fdi_repro.controller, unsaturated) and ``G`` eq. (15) discretised by ``control.c2d``.
+    of fdi_repro.loop.controller, unsaturated) and ``G`` eq. (15) discretised by ``control.c2d``.
     ``T`` has a denominator of degree ``3 + d`` and a numerator of degree 2, so the loop is
     exactly ARX(3 + d, 3, d + 1): returns ``(theta, ARXOrder)``.
     """

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from fdi_repro.controller import PIController, pi_step
-from fdi_repro.plant import DCMotor, motor_state_space, motor_tf, motor_zoh
-from fdi_repro.simulation import Fault, LoopConfig, simulate, steady_state
+from fdi_repro.loop.controller import PIController, pi_step
+from fdi_repro.loop.plant import DCMotor, motor_state_space, motor_tf, motor_zoh
+from fdi_repro.loop.simulation import Fault, LoopConfig, simulate, steady_state
 
 
 def test_tf_matches_eq15_coefficients():
@@ -266,7 +266,7 @@ def test_dithered_loop_is_the_closed_loop_filter_of_the_reference(d):
 class FlexibleShaftMotor:
     """A DC motor driving a load through a flexible shaft (4 states: i, w_motor, w_load, twist).
 
-    A second plant that implements fdi_repro.plant.Plant, as a student would write it: the
+    A second plant that implements fdi_repro.loop.plant.Plant, as a student would write it: the
     loop measures the *load* speed.
     """
 
@@ -302,7 +302,7 @@ class FlexibleShaftMotor:
 
 def test_another_plant_runs_through_the_same_loop_and_diagnosis():
     from fdi_repro.experiments import run_configs, setup
-    from fdi_repro.plant import Plant
+    from fdi_repro.loop.plant import Plant
 
     plant = FlexibleShaftMotor()
     assert isinstance(plant, Plant)
@@ -320,7 +320,7 @@ def test_another_plant_runs_through_the_same_loop_and_diagnosis():
     np.testing.assert_allclose(rec.y[0] - cfg.reference, ref, atol=1e-10)
     # the loop-delay study's closed-loop matrix works for any plant: its spectral radius is
     # the largest closed-loop pole modulus of python-control's loop
-    from fdi_repro.loopdelay import spectral_radius
+    from fdi_repro.loop.linear import spectral_radius
 
     assert spectral_radius(cfg) == pytest.approx(np.max(np.abs(control.poles(T))), rel=1e-9)
     # the whole scheme on the new plant: a fault of one of its own parameters, isolated among

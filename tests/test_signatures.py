@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from fdi_repro.arx import regressor_matrix
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.outputerror import PLANT_ORDER, oe_simulate
 from fdi_repro.signatures import FaultFamily, fit_switched, learn_family, switched_response
-from fdi_repro.simulation import LoopConfig, simulate
 
 LOOP = LoopConfig()
 FACTORS = tuple(np.round(np.arange(0.6, 1.61, 0.1), 2))

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.schemes import UNKNOWN, SchemeResult
 from fdi_repro.signatures import learn_family
-from fdi_repro.simulation import LoopConfig, simulate
 from fdi_repro.structured import StructuredConfig, StructuredModel, fit_structured, run_structured
 
 LOOP = LoopConfig(duration=500.0)
@@ -156,7 +156,7 @@ def test_signals_for_figures(model, results):
 
 
 def test_ablation_models_take_away_one_ingredient_each():
-    from fdi_repro.simulation import LoopConfig, simulate
+    from fdi_repro.loop.simulation import LoopConfig, simulate
     from fdi_repro.structured import ABLATIONS, ablation_models, fit_structured
 
     base = fit_structured(simulate(LoopConfig(), [20051]))

@@ -1,4 +1,4 @@
-"""Relay auto-tuning (fdi_repro.tuning) against the exact ultimate point of the sampled loop.
+"""Relay auto-tuning (fdi_repro.loop.tuning) against the exact ultimate point of the sampled loop.
 
 Oracle: python-control's ``stability_margins`` of the loop the relay sees, ``u -> y``
 (eq. (15) discretised by ``control.c2d``, the sensor and actuator gains and the loop delay):
@@ -9,11 +9,11 @@ import control
 import numpy as np
 import pytest
 
-from fdi_repro.controller import PIController
-from fdi_repro.loopdelay import ultimate_gain
-from fdi_repro.plant import motor_tf
-from fdi_repro.simulation import LoopConfig, steady_state
-from fdi_repro.tuning import RULE_ALIASES, ZN_RULES, relay_autotune
+from fdi_repro.loop.controller import PIController
+from fdi_repro.loop.linear import ultimate_gain
+from fdi_repro.loop.plant import motor_tf
+from fdi_repro.loop.simulation import LoopConfig, steady_state
+from fdi_repro.loop.tuning import RULE_ALIASES, ZN_RULES, relay_autotune
 
 
 def _margins(cfg: LoopConfig) -> tuple[float, float]:

@@ -32,8 +32,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ._engine import loop as _loop
-from ._validate import check_int, check_positive
+from .._engine import loop as _loop
+from .._validate import check_int, check_positive
 from .controller import ANTIWINDUP_SCHEMES, PIController, RelayLaw
 from .plant import MOTOR_PARAMETERS, DCMotor, Plant, check_plant, plant_zoh
 
@@ -113,7 +113,7 @@ class LoopConfig:
     ----------
     motor : Plant
         Nominal plant: the paper's DC motor (eq. 15) by default, or any object implementing
-        :class:`fdi_repro.plant.Plant`.
+        :class:`fdi_repro.loop.plant.Plant`.
     controller : PIController
         PI controller (Kp = 1.69, Ti = 6.42 s).
     Ts : float
@@ -453,7 +453,7 @@ def simulate(
         One per run; run ``i`` draws its dither then its sensor noise from its own generator.
     law : RelayLaw, optional
         Replaces the configured PI by a relay with hysteresis around the initial controller
-        output (relay auto-tuning, :func:`fdi_repro.tuning.relay_autotune`).
+        output (relay auto-tuning, :func:`fdi_repro.loop.tuning.relay_autotune`).
 
     Returns
     -------
@@ -463,7 +463,7 @@ def simulate(
 
     Examples
     --------
-    >>> from fdi_repro.simulation import LoopConfig, simulate
+    >>> from fdi_repro.loop.simulation import LoopConfig, simulate
     >>> rec = simulate(LoopConfig(duration=60.0), seeds=[0, 1])
     >>> rec.y.shape
     (2, 180)

@@ -21,7 +21,7 @@ import control
 import numpy as np
 import scipy.linalg
 
-from ._validate import check_positive
+from .._validate import check_positive
 
 __all__ = [
     "Plant",

@@ -23,7 +23,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._validate import check_int, check_positive
+from .._validate import check_int, check_positive
 from .controller import RelayLaw
 from .simulation import LoopConfig, simulate
 

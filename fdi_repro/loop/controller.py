@@ -23,7 +23,7 @@ from typing import Literal, get_args
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import check_positive
+from .._validate import check_positive
 
 __all__ = ["PIController", "AntiWindup", "ANTIWINDUP_SCHEMES", "pi_step", "RelayLaw"]
 
@@ -109,8 +109,8 @@ def pi_step(
     integ : ndarray, shape (N,)
         The same array as the input, now holding ``I(k+1)``.
     """
-    from ._engine import loop as _loop
-    from ._validate import as_finite_array
+    from .._engine import loop as _loop
+    from .._validate import as_finite_array
 
     if scheme not in ANTIWINDUP_SCHEMES:
         raise ValueError(f"scheme must be one of {ANTIWINDUP_SCHEMES}, got {scheme!r}")
@@ -145,7 +145,7 @@ def pi_step(
 class RelayLaw:
     """Relay with hysteresis around a bias, for relay-feedback auto-tuning (paper ref. [1]).
 
-    Given to :func:`fdi_repro.simulation.simulate` in place of the PI: ``u = bias + h`` once
+    Given to :func:`fdi_repro.loop.simulation.simulate` in place of the PI: ``u = bias + h`` once
     ``e > eps``, ``u = bias - h`` once ``e < -eps``, otherwise the previous value (starting
     high); clipped to ``[u_min, u_max]``.  The bias is the operating-point controller output.
 

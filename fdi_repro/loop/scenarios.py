@@ -18,7 +18,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ._validate import check_int, check_positive
+from .._validate import check_int, check_positive
 from .simulation import FAULT_PARAMETERS, LoopConfig
 
 __all__ = [
