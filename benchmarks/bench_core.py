@@ -31,11 +31,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from fdi_repro.arx import ARXOrder, regressor_matrix
 from fdi_repro.diagnosis import diagnose
 from fdi_repro.experiments import experiment_config, setup
+from fdi_repro.ident.arx import ARXOrder, regressor_matrix
+from fdi_repro.ident.rls import ForgettingSchedule, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.rls import ForgettingSchedule, rls
 
 ORDER = ARXOrder()
 ROOT = Path(__file__).resolve().parents[1]

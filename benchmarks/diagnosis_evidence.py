@@ -32,13 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from fdi_repro.arx import fit_arx
 from fdi_repro.evaluation import evaluate_scenario
 from fdi_repro.experiments import DEFAULT_SEED, FAULT_TIME
+from fdi_repro.ident.arx import fit_arx
+from fdi_repro.ident.outputerror import PLANT_ORDER
 from fdi_repro.information import separability_rate
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.montecarlo import parse_scenario, run_seed
-from fdi_repro.outputerror import PLANT_ORDER
 from fdi_repro.signatures import learn_family
 from fdi_repro.structured import StructuredConfig, fit_structured, run_structured
 
@@ -111,8 +111,8 @@ def noise_model(loop=LoopConfig(), runs=20, seed=DEFAULT_SEED):
     ``excess`` is ``mean(z^2) - 1``: twice the Kullback-Leibler information per sample that a
     variance test can use (white-noise approximation for the coloured ARX residual).
     """
-    from fdi_repro.arx import regressor_matrix
-    from fdi_repro.outputerror import fit_oe
+    from fdi_repro.ident.arx import regressor_matrix
+    from fdi_repro.ident.outputerror import fit_oe
 
     train = simulate(loop, [20051])
     th_arx = fit_arx(train.y, train.u, PLANT_ORDER)[0]

@@ -2,7 +2,7 @@
 
 Per sample ``k`` (one compiled loop over time, runs in parallel; :mod:`fdi_repro._engine`):
 
-1. VFF-RLS updates ``theta(k)`` of ARX(3, 2, 6) from ``(r, y)`` (II.C, :mod:`fdi_repro.rls`);
+1. VFF-RLS updates ``theta(k)`` of ARX(3, 2, 6) from ``(r, y)`` (II.C, :mod:`fdi_repro.ident.rls`);
 2. after start-up, the window detector tests the centroid of the last ``L = 15`` projected
    ``theta`` against the T^2 ellipse (II.D, :mod:`fdi_repro.detection`);
 3. a detection onset at sample ``k`` is fed back to the RLS as ``k_f = k + 1``: the post-fault
@@ -43,7 +43,8 @@ from numpy.typing import ArrayLike, NDArray
 from ._engine import isolation as _isolation
 from ._engine import online as _online
 from ._validate import check_int, check_positive, check_probability
-from .arx import ARXOrder
+from .ident.arx import ARXOrder
+from .ident.rls import ForgettingSchedule, _schedule_args
 from .isolation import InfluenceMatrix
 from .loop.simulation import SimRecord
 from .pca import (
@@ -55,7 +56,6 @@ from .pca import (
     t2_limit_paper,
     t2_limit_window,
 )
-from .rls import ForgettingSchedule, _schedule_args
 
 __all__ = [
     "THRESHOLDS",
@@ -332,7 +332,7 @@ def open_loop_estimates(
     nominal law only), from sample ``keep_from`` on: shape (N, K - keep_from, m).
 
     The on-line kernel with the detector never armed, so the estimates equal those of
-    :func:`fdi_repro.rls.rls` (and of the diagnosis loop before its first detection) exactly.
+    :func:`fdi_repro.ident.rls.rls` (and of the diagnosis loop before its first detection) exactly.
     """
     order = cfg.order
     m = order.n_params

@@ -43,11 +43,11 @@ import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
 from ._validate import check_choices, check_int, check_positive
-from .arx import ARXOrder, fit_arx, regressor_matrix
+from .ident.arx import ARXOrder, fit_arx, regressor_matrix
+from .ident.rls import ForgettingSchedule, rls
 from .isolation import InfluenceMatrix
 from .loop.linear import closed_loop_maps, spectral_radius
 from .loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
-from .rls import ForgettingSchedule, rls
 
 __all__ = [
     "InfluenceStudy",
@@ -461,7 +461,7 @@ def rls_steady_influence(
 
     For each parameter, records of the loop with ``parameter -> factor * parameter`` at
     ``fault_time`` and of the fault-free loop (the same seeds: common random numbers) are run
-    through the VFF-RLS of :func:`fdi_repro.rls.rls` with a detection at the fault sample, so
+    through the VFF-RLS of :func:`fdi_repro.ident.rls.rls` with a detection at the fault sample, so
     that both follow the scheme's post-fault forgetting law; ``theta_f`` and ``theta_0`` are the
     mean estimates from ``settle`` seconds after the fault for ``average`` seconds, averaged
     over the seeds.  This is the direction the on-line ``Delta theta`` settles in after a

@@ -15,7 +15,7 @@ switch transient).  A pure plant-gain change (a sensor or actuator gain) gives `
 ``r`` and ``y`` it *is* a controller-gain change.  An armature-resistance change differs from a
 gain change only through the motor's fast electrical pole, which the dither hardly excites.
 :func:`separability_rate` computes ``K`` from simulated records; with the controller output
-``u`` measured as well, the controller parity residual (:mod:`fdi_repro.parity`) separates the
+``u`` measured as well, the controller parity residual (:mod:`fdi_repro.ident.parity`) separates the
 two exactly.
 """
 
@@ -25,8 +25,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ._validate import as_finite_array, check_int, check_positive
-from .arx import ARXOrder
-from .outputerror import PLANT_ORDER, oe_simulate
+from .ident.arx import ARXOrder
+from .ident.outputerror import PLANT_ORDER, oe_simulate
 
 __all__ = ["separability_rate"]
 

@@ -46,7 +46,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ._validate import check_int
-from .arx import ARXOrder, fit_arx, fit_quality, predict_arx
+from .ident.arx import ARXOrder, fit_arx, fit_quality, predict_arx
 from .loop.linear import spectral_radius, ultimate_gain
 from .loop.simulation import LoopConfig, simulate
 from .loop.tuning import relay_autotune

@@ -88,6 +88,7 @@ from .diagnosis import (
     train_nominal,
 )
 from .experiments import DEFAULT_SEED, Setup, setup
+from .ident.rls import ForgettingSchedule
 from .isolation import InfluenceMatrix
 from .loop.scenarios import (
     DEFAULT_SCENARIOS,
@@ -100,7 +101,6 @@ from .loop.scenarios import (
 )
 from .loop.simulation import LoopConfig, simulate
 from .pca import q_limit_window
-from .rls import ForgettingSchedule
 from .signalpca import SignalPCADetector, signal_pca_detector
 from .structured import StructuredModel, fit_structured, run_structured
 from .variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants

@@ -23,6 +23,7 @@ from .experiments import (
     nominal_model,
     summaries_from_metrics,
 )
+from .ident.rls import ForgettingSchedule
 from .influence import influence_for, influence_study
 from .isolation import InfluenceMatrix
 from .loop.linear import spectral_radius
@@ -39,7 +40,6 @@ from .readings import (
     run_claims,
 )
 from .results import STATUSES, offline_statuses, relay_tuning
-from .rls import ForgettingSchedule
 
 __all__ = ["Runner"]
 

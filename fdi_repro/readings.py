@@ -5,7 +5,7 @@ values cite the sentence of the paper they interpret; a *reading* picks one valu
 (:data:`AXES`; unnamed axes keep their default, the package's configuration).  A reading is
 nothing but a configuration of the existing objects —
 :class:`~fdi_repro.loop.simulation.LoopConfig`, :class:`~fdi_repro.diagnosis.DiagnosisConfig`
-(with its :class:`~fdi_repro.rls.ForgettingSchedule`), an
+(with its :class:`~fdi_repro.ident.rls.ForgettingSchedule`), an
 :class:`~fdi_repro.influence.InfluenceSpec`, the ``theta_nom`` choice and the faults' ramp — built
 by :meth:`Reading.parts`, so that the same reading can be run by hand through
 :func:`fdi_repro.results.reproduce` (:meth:`Reading.reproduce`).
@@ -46,6 +46,7 @@ from .experiments import (
     FAULT_TIME,
     RunSummary,
 )
+from .ident.rls import ForgettingSchedule
 from .influence import INFLUENCE_READINGS, InfluenceSpec
 from .loop.controller import PIController
 from .loop.scenarios import fault_label
@@ -53,7 +54,6 @@ from .loop.simulation import LoopConfig
 from .metrics import wilson_interval
 from .pca import t2_limit_paper
 from .results import ROW_KEYS, STATUSES, fault_statuses
-from .rls import ForgettingSchedule
 
 __all__ = [
     "AxisValue",

@@ -40,9 +40,9 @@ from scipy.interpolate import CubicSpline
 
 from ._engine.signatures import switched_response_kernel, switched_rss_kernel
 from ._validate import as_finite_array, check_int, check_positive
-from .arx import ARXOrder, fit_arx, regressor_matrix
+from .ident.arx import ARXOrder, fit_arx, regressor_matrix
+from .ident.outputerror import PLANT_ORDER, oe_simulate
 from .loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
-from .outputerror import PLANT_ORDER, oe_simulate
 
 __all__ = [
     "tangent_family",

@@ -11,7 +11,7 @@ plant OE residual r0      R, J, sensor gain (plant side)    Kp (controller): exa
 controller parity eps_c   Kp (and Ti)                       every plant or sensor fault
 ========================  ================================  ====================================
 
-(:mod:`fdi_repro.outputerror`, :mod:`fdi_repro.parity`).  On-line, per sample:
+(:mod:`fdi_repro.ident.outputerror`, :mod:`fdi_repro.ident.parity`).  On-line, per sample:
 
 1. **Detection** — three Page CUSUMs (:mod:`fdi_repro.sequential`): a variance test on the
    standardised ``r0`` (any plant fault raises its energy) and a two-sided test of the known
@@ -65,9 +65,9 @@ from numpy.typing import NDArray
 from scipy import stats
 
 from ._validate import check_choices, check_int, check_positive, check_probability
+from .ident.outputerror import OEModel, fit_oe
+from .ident.parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
 from .loop.simulation import LoopConfig, SimRecord
-from .outputerror import OEModel, fit_oe
-from .parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
 from .schemes import UNKNOWN, SchemeResult
 from .sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
 from .signatures import FaultFamily, SwitchedFit, fit_switched, learn_family, tangent_family
@@ -128,7 +128,7 @@ class StructuredConfig:
     isolation : {"switched", "nearest"}
         One of :data:`ISOLATION_MODES`.
     sigma_floor : float
-        Floor of the controller residual's standard deviation (see :mod:`fdi_repro.parity`).
+        Floor of the controller residual's standard deviation (see :mod:`fdi_repro.ident.parity`).
     """
 
     arm: float = 40.0

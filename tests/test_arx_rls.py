@@ -6,9 +6,16 @@ from _match import whole as _msg
 from filterpy.kalman import KalmanFilter
 
 from fdi_repro._engine import rls as _rls
-from fdi_repro.arx import ARXOrder, arx_tf, fit_arx, predict_arx, regressor_matrix, simulate_arx
+from fdi_repro.ident.arx import (
+    ARXOrder,
+    arx_tf,
+    fit_arx,
+    predict_arx,
+    regressor_matrix,
+    simulate_arx,
+)
+from fdi_repro.ident.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 
 THETA_TRUE = np.array([-1.2, 0.45, -0.05, 0.3, 0.2])  # a stable ARX(3,2,6)
 

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from fdi_repro import experiments as ex
-from fdi_repro.arx import regressor_matrix
 from fdi_repro.detection import WindowDetector, alarm_sequence, centroid_statistic
 from fdi_repro.diagnosis import DiagnosisConfig, diagnose, online_arx
+from fdi_repro.ident.arx import regressor_matrix
+from fdi_repro.ident.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 
 DATA = Path(__file__).parent / "data" / "reference_numpy_engine.npz"
 

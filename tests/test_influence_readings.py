@@ -6,8 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fdi_repro.arx import ARXOrder, fit_arx
 from fdi_repro.experiments import setup
+from fdi_repro.ident.arx import ARXOrder, fit_arx
 from fdi_repro.influence import (
     INFLUENCE_READINGS,
     InfluenceSpec,

@@ -1,4 +1,4 @@
-"""Tests for fdi_repro.outputerror (OE model: Steiglitz-McBride, simulation, residual)."""
+"""Tests for fdi_repro.ident.outputerror (OE model: Steiglitz-McBride, simulation, residual)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,8 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from fdi_repro.arx import ARXOrder, fit_arx
-from fdi_repro.loop.plant import motor_tf
-from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.outputerror import (
+from fdi_repro.ident.arx import ARXOrder, fit_arx
+from fdi_repro.ident.outputerror import (
     PLANT_ORDER,
     OEModel,
     fit_oe,
@@ -18,6 +16,8 @@ from fdi_repro.outputerror import (
     oe_simulate,
     steiglitz_mcbride,
 )
+from fdi_repro.loop.plant import motor_tf
+from fdi_repro.loop.simulation import LoopConfig, simulate
 
 ORDER = ARXOrder(2, 2, 3)
 THETA = np.array([-1.5, 0.6, 0.5, 0.3])  # F = 1 - 1.5 q^-1 + 0.6 q^-2 (poles 0.75 +- 0.19j)

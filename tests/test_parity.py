@@ -1,17 +1,17 @@
-"""Tests for fdi_repro.parity (controller parity residual)."""
+"""Tests for fdi_repro.ident.parity (controller parity residual)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from fdi_repro.loop.simulation import Fault, LoopConfig, simulate
-from fdi_repro.parity import (
+from fdi_repro.ident.parity import (
     DEFAULT_SIGMA_FLOOR,
     ControllerModel,
     controller_residual,
     fit_controller,
 )
+from fdi_repro.loop.simulation import Fault, LoopConfig, simulate
 
 CFG = LoopConfig(duration=300.0)
 FAULT_T = 150.0

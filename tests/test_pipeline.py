@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from _latch_oracle import latch_oracle as _latch_oracle
 
-from fdi_repro.arx import ARXOrder, regressor_matrix
 from fdi_repro.diagnosis import DiagnosisConfig, diagnose, threshold, train_nominal
 from fdi_repro.experiments import (
     DEFAULT_SEED,
@@ -15,12 +14,13 @@ from fdi_repro.experiments import (
     setup,
     summarize,
 )
+from fdi_repro.ident.arx import ARXOrder, regressor_matrix
+from fdi_repro.ident.rls import ForgettingSchedule, rls
 from fdi_repro.influence import fit_theta, influence_matrix, influence_study
 from fdi_repro.isolation import InfluenceMatrix
 from fdi_repro.loop.plant import motor_tf
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.results import comparison, reproduce
-from fdi_repro.rls import ForgettingSchedule, rls
 
 
 @pytest.fixture(scope="module")

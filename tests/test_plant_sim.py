@@ -339,7 +339,7 @@ def test_the_exact_asymptotic_fit_works_for_another_plant():
     the limit of batch least squares on long records of the same loop."""
     from dataclasses import replace
 
-    from fdi_repro.arx import ARXOrder, fit_arx
+    from fdi_repro.ident.arx import ARXOrder, fit_arx
     from fdi_repro.influence import asymptotic_theta
 
     cfg = LoopConfig(motor=FlexibleShaftMotor(), reference=0.25)

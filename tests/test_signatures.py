@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fdi_repro.arx import regressor_matrix
+from fdi_repro.ident.arx import regressor_matrix
+from fdi_repro.ident.outputerror import PLANT_ORDER, oe_simulate
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.outputerror import PLANT_ORDER, oe_simulate
 from fdi_repro.signatures import FaultFamily, fit_switched, learn_family, switched_response
 
 LOOP = LoopConfig()

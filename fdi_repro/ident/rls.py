@@ -31,8 +31,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._engine import rls as _rls
-from ._validate import as_finite_array, check_int, check_positive, check_probability
+from .._engine import rls as _rls
+from .._validate import as_finite_array, check_int, check_positive, check_probability
 
 __all__ = ["ForgettingSchedule", "RLSResult", "RecursiveLeastSquares", "rls"]
 
@@ -381,7 +381,7 @@ def rls(
     Parameters
     ----------
     Phi : array_like, shape (N, K, m) or (K, m)
-        Regressors (e.g. :func:`fdi_repro.arx.regressor_matrix`).
+        Regressors (e.g. :func:`fdi_repro.ident.arx.regressor_matrix`).
     y : array_like, shape (N, K) or (K,)
         Outputs.
     forgetting : ForgettingSchedule or float

@@ -21,7 +21,7 @@ import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_finite_array, check_int, check_positive
+from .._validate import as_finite_array, check_int, check_positive
 
 __all__ = [
     "ARXOrder",

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_finite_array, check_positive
+from .._validate import as_finite_array, check_positive
 
 __all__ = ["DEFAULT_SIGMA_FLOOR", "ControllerModel", "fit_controller", "controller_residual"]
 

@@ -9,8 +9,8 @@ on its own side.  Here the noise enters where the simulated loop puts it, on the
 an *output-error* model (Ljung, *System Identification*, 2nd ed., sec. 4.2;
 Söderström & Stoica, paper ref. [13]).  ``F = 1 + f1 q^-1 + ... + f_nf q^-nf`` and
 ``B = b0 + ... + b_(nb-1) q^-(nb-1)``; the parameter vector ``theta = [f1 .. f_nf, b0 ..]`` has
-the layout of :class:`fdi_repro.arx.ARXOrder` (``na`` plays the role of ``nf``), so
-:func:`fdi_repro.arx.regressor_matrix` builds its regressors.
+the layout of :class:`fdi_repro.ident.arx.ARXOrder` (``na`` plays the role of ``nf``), so
+:func:`fdi_repro.ident.arx.regressor_matrix` builds its regressors.
 
 Why an output-error model and not ARX
 -------------------------------------
@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 from scipy.signal import lfilter, lfilter_zi
 
-from ._validate import as_finite_array, check_int, check_positive
+from .._validate import as_finite_array, check_int, check_positive
 from .arx import ARXOrder, _check_io, regressor_matrix
 
 __all__ = ["PLANT_ORDER", "OEModel", "oe_filter", "oe_simulate", "steiglitz_mcbride", "fit_oe"]
