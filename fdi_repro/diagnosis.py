@@ -4,7 +4,7 @@ Per sample ``k`` (one compiled loop over time, runs in parallel; :mod:`fdi_repro
 
 1. VFF-RLS updates ``theta(k)`` of ARX(3, 2, 6) from ``(r, y)`` (II.C, :mod:`fdi_repro.ident.rls`);
 2. after start-up, the window detector tests the centroid of the last ``L = 15`` projected
-   ``theta`` against the T^2 ellipse (II.D, :mod:`fdi_repro.detection`);
+   ``theta`` against the T^2 ellipse (II.D, :mod:`fdi_repro.detect.window`);
 3. a detection onset at sample ``k`` is fed back to the RLS as ``k_f = k + 1``: the post-fault
    forgetting law acts from the next sample on ("k_f is updated after fault detection");
 4. from the first detection onset on, ``Delta theta = theta(k) - theta_nom`` is isolated by the
@@ -27,7 +27,7 @@ region without faults").  Both are axes of the readings search (:mod:`fdi_repro.
 
 Training (the PCA nominal model, "built off-line for the nominal region", III.C) is a separate
 step, :func:`train_nominal`: RLS over a fault-free record, and the ``theta(k)`` of the nominal
-region (default 40–840 s, 2400 samples) feed :func:`fdi_repro.pca.fit_pca`.  ``theta_nom`` of
+region (default 40–840 s, 2400 samples) feed :func:`fdi_repro.detect.pca.fit_pca`.  ``theta_nom`` of
 the isolation is the mean of the same samples ("estimated in the nominal region").
 """
 
@@ -43,19 +43,12 @@ from numpy.typing import ArrayLike, NDArray
 from ._engine import isolation as _isolation
 from ._engine import online as _online
 from ._validate import check_int, check_positive, check_probability
+from .detect.limits import t2_limit, t2_limit_chi2, t2_limit_mean, t2_limit_paper, t2_limit_window
+from .detect.pca import PCAModel, fit_pca
 from .ident.arx import ARXOrder
 from .ident.rls import ForgettingSchedule, _schedule_args
 from .isolation import InfluenceMatrix
 from .loop.simulation import SimRecord
-from .pca import (
-    PCAModel,
-    fit_pca,
-    t2_limit,
-    t2_limit_chi2,
-    t2_limit_mean,
-    t2_limit_paper,
-    t2_limit_window,
-)
 
 __all__ = [
     "THRESHOLDS",
@@ -117,16 +110,16 @@ class DiagnosisConfig:
         ``gain`` (35.76); ``"paper-F-only"``: ``12.97 * gain`` (15.56), the other reading;
         ``"eq7"``: eq. (7) with ``F_alpha(a, n - a)`` from scipy, ``n = L``; ``"mean"``: the limit
         for the mean of ``L`` independent observations with ``n`` = training samples
-        (:func:`fdi_repro.pca.t2_limit_mean`); ``"window"``: the limit of the window-mean
+        (:func:`fdi_repro.detect.limits.t2_limit_mean`); ``"window"``: the limit of the window-mean
         statistic with the autocorrelation of the nominal estimates
-        (:func:`fdi_repro.pca.t2_limit_window`); ``"chi2"``: ``chi2_alpha(a)``; all times ``gain``.
-        The two paper modes use the printed F, an ``a = 2`` value: with ``n_components != 2``
-        they apply eq. (7)'s factor for the new ``a`` to that same F (a reading the paper does
-        not cover; prefer ``"eq7"`` there).  A float is the limit itself (``gain`` not applied);
-        a callable ``f(a, n_train, window) -> float`` computes it.
+        (:func:`fdi_repro.detect.limits.t2_limit_window`); ``"chi2"``: ``chi2_alpha(a)``; all times
+        ``gain``. The two paper modes use the printed F, an ``a = 2`` value: with
+        ``n_components != 2`` they apply eq. (7)'s factor for the new ``a`` to that same F (a
+        reading the paper does not cover; prefer ``"eq7"`` there).  A float is the limit itself
+        (``gain`` not applied); a callable ``f(a, n_train, window) -> float`` computes it.
     alpha : float
         Significance level for the computed limits (0.001 reproduces the printed 12.97 as
-        ``F_0.001(2, 12)``, see :func:`fdi_repro.pca.f_table_lookup`).
+        ``F_0.001(2, 12)``, see :func:`fdi_repro.detect.limits.f_table_lookup`).
     gain : float
         The paper's 1.2 "to reduce the false alarm rate".
     n_components : int or None

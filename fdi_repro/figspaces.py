@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse
 
-from .detection import window_centroids
+from .detect.window import window_centroids
 from .diagnosis import DiagnosisResult
 from .figbase import arm_step, check_result, check_run, iv_color, maybe_save, set_data, true_fault
 from .isolation import direct_angles
@@ -44,7 +44,7 @@ def fig4_scores(
     Draws, in the plane of the first two scores ``(t1, t2)`` (eq. 6): the nominal training
     scores as a light cloud; the run's scores ``t(k)`` after start-up, blue before the fault and
     red after it; the trajectory of the sliding-window centroid (mean of the last ``L``
-    scores, :func:`fdi_repro.detection.window_centroids`) -- the point the detector actually
+    scores, :func:`fdi_repro.detect.window.window_centroids`) -- the point the detector actually
     tests; and the threshold ellipse ``t1^2/lambda1 + t2^2/lambda2 = limit`` of eq. (7)
     (``lambda`` from ``result.nominal.pca.eigenvalues``, ``limit`` the detection threshold).
     The start of the plotted record (end of the RLS start-up), the fault instant and the end

@@ -77,7 +77,8 @@ from numpy.typing import ArrayLike, NDArray
 from . import metrics as M
 from ._validate import check_int, check_positive
 from .arming import settled_arm
-from .detection import latch
+from .detect.limits import q_limit_window
+from .detect.window import latch
 from .diagnosis import (
     DiagnosisConfig,
     NominalModel,
@@ -100,7 +101,6 @@ from .loop.scenarios import (
     run_seed,
 )
 from .loop.simulation import LoopConfig, simulate
-from .pca import q_limit_window
 from .signalpca import SignalPCADetector, signal_pca_detector
 from .structured import StructuredModel, fit_structured, run_structured
 from .variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
@@ -148,7 +148,8 @@ class MonteCarloPlan:
     limits : dict of str -> float
         T² limit of each variant's detector (name -> limit).
     q_limit : float
-        Limit of the Q statistic of the window mean (:func:`fdi_repro.pca.q_limit_window`).
+        Limit of the Q statistic of the window mean
+        (:func:`fdi_repro.detect.limits.q_limit_window`).
     imx : dict of str -> InfluenceMatrix
         Influence matrices by kind (``"central"``, ``"secant"``), ``theta_nom`` of the paper's
         nominal model.

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from .detect.limits import t2_limit_paper
 from .diagnosis import DiagnosisConfig
 from .experiments import (
     FAULT_TIME,
@@ -52,7 +53,6 @@ from .loop.controller import PIController
 from .loop.scenarios import fault_label
 from .loop.simulation import LoopConfig
 from .metrics import wilson_interval
-from .pca import t2_limit_paper
 from .results import ROW_KEYS, STATUSES, fault_statuses
 
 __all__ = [

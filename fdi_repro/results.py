@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from .detect.limits import f_table_lookup, t2_factor
 from .diagnosis import DiagnosisConfig, DiagnosisResult
 from .experiments import (
     DEFAULT_SEED,
@@ -46,7 +47,6 @@ from .loop.simulation import LoopConfig, simulate
 from .loop.tuning import relay_autotune
 from .metrics import fraction_summary
 from .outputs import to_jsonable
-from .pca import f_table_lookup, t2_factor
 
 __all__ = [
     "Reproduction",
@@ -140,9 +140,9 @@ def f_table_status(hits, a: int, n: int) -> str:
     """The printed ``F_alpha(a, n - a)`` (III.C) against an F table.
 
     ``hits`` are the ``(alpha, df1, df2, F)`` table entries that read as the printed value
-    (:func:`fdi_repro.pca.f_table_lookup`).  Reproduced: one of them has the stated degrees of
-    freedom ``(a, n - a)``; partly: the value is in the table, with other degrees of freedom;
-    not reproduced: it is in no table entry.
+    (:func:`fdi_repro.detect.limits.f_table_lookup`).  Reproduced: one of them has the stated
+    degrees of freedom ``(a, n - a)``; partly: the value is in the table, with other degrees of
+    freedom; not reproduced: it is in no table entry.
     """
     hits = list(hits)
     return _three(any(h[1] == a and h[2] == n - a for h in hits), bool(hits))

@@ -6,8 +6,8 @@ applies the paper's own detector to the signals: the vector ``z(k) = [r(k), y(k)
 ..., u(k-lags)]`` is standardised and projected on a PCA model of the nominal training run
 (percent-variance test), and the statistic is the T^2 of the centroid of the last ``L``
 projected vectors, against a limit derived for that statistic (the window mean,
-:func:`fdi_repro.pca.t2_limit_window`).  Detection only: there is no influence matrix of the
-signals.
+:func:`fdi_repro.detect.limits.t2_limit_window`).  Detection only: there is no influence matrix of
+the signals.
 """
 
 from __future__ import annotations
@@ -18,10 +18,11 @@ import numpy as np
 
 from ._engine import window as _window
 from ._validate import check_int
-from .detection import alarm_sequence
+from .detect.limits import t2_limit_window
+from .detect.pca import PCAModel, fit_pca
+from .detect.window import alarm_sequence
 from .diagnosis import DiagnosisConfig
 from .loop.simulation import SimRecord
-from .pca import PCAModel, fit_pca, t2_limit_window
 
 __all__ = ["SignalPCADetector", "signal_pca_detector", "lagged_signals"]
 
@@ -48,7 +49,7 @@ class SignalPCADetector:
     lags : int
     window : int
     limit : float
-        Limit of the window-mean T^2 (:func:`fdi_repro.pca.t2_limit_window`, the diagnosis
+        Limit of the window-mean T^2 (:func:`fdi_repro.detect.limits.t2_limit_window`, the diagnosis
         configuration's ``alpha`` and ``gain``).
     arm : int
         First monitored sample (end of start-up).
@@ -86,7 +87,7 @@ class SignalPCADetector:
 
     def detect(self, record: SimRecord) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(cd, fd, onset)``, each (N, K), with the latch of
-        :func:`fdi_repro.detection.alarm_sequence`."""
+        :func:`fdi_repro.detect.window.alarm_sequence`."""
         cd = self.statistic(record)
         valid = np.arange(cd.shape[1]) >= self.arm + self.window - 1
         fd, onset = alarm_sequence(cd, self.limit, valid[None, :], self.rearm)
@@ -100,7 +101,7 @@ def signal_pca_detector(
 
     Uses ``cfg.training_window`` (40–840 s), ``cfg.variance``, ``cfg.window``, ``cfg.alpha``,
     ``cfg.gain`` and the arming step of ``cfg``; the limit accounts for the autocorrelation of
-    the projected signals inside the window (:func:`fdi_repro.pca.t2_limit_window`).
+    the projected signals inside the window (:func:`fdi_repro.detect.limits.t2_limit_window`).
     """
     if not isinstance(record, SimRecord):
         raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")

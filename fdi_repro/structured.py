@@ -13,7 +13,7 @@ controller parity eps_c   Kp (and Ti)                       every plant or senso
 
 (:mod:`fdi_repro.ident.outputerror`, :mod:`fdi_repro.ident.parity`).  On-line, per sample:
 
-1. **Detection** — three Page CUSUMs (:mod:`fdi_repro.sequential`): a variance test on the
+1. **Detection** — three Page CUSUMs (:mod:`fdi_repro.detect.sequential`): a variance test on the
    standardised ``r0`` (any plant fault raises its energy) and a two-sided test of the known
    ``Kp`` signature in ``eps_c``.  Each threshold is ``h = ln(ARL0)``, Lorden's bound: a mean
    time between false alarms of at least ``ARL0`` samples per channel (default 1e8 samples,
@@ -65,11 +65,11 @@ from numpy.typing import NDArray
 from scipy import stats
 
 from ._validate import check_choices, check_int, check_positive, check_probability
+from .detect.sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
 from .ident.outputerror import OEModel, fit_oe
 from .ident.parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
 from .loop.simulation import LoopConfig, SimRecord
 from .schemes import UNKNOWN, SchemeResult
-from .sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
 from .signatures import FaultFamily, SwitchedFit, fit_switched, learn_family, tangent_family
 
 __all__ = [

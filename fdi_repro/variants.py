@@ -17,7 +17,8 @@ variant                  what changes with respect to the paper's scheme
                          central derivative
 ``limit-mean``           T² limit for the mean of L independent observations (``"mean"``)
 ``limit-window``         T² limit of the window mean with the autocorrelation of the
-                         nominal estimates (``"window"``, :func:`fdi_repro.pca.t2_limit_window`)
+                         nominal estimates (``"window"``,
+                         :func:`fdi_repro.detect.limits.t2_limit_window`)
 ``limit-chi2``           T² limit ``chi2_alpha(a)`` (``"chi2"``)
 ``no-feedback``          the VFF start-up and nominal law, but a detection does *not* switch
                          the memory horizon: the paper's claim (b) (post-fault forgetting

@@ -1,17 +1,18 @@
-"""Tests of fdi_repro.detection (sliding-window dynamic PCA, paper Sec. II.D)."""
+"""Tests of fdi_repro.detect.window (sliding-window dynamic PCA, paper Sec. II.D)."""
 
 import numpy as np
 import pytest
 from _latch_oracle import latch_oracle as _latch_oracle
 from _match import whole as _msg
 
-from fdi_repro.detection import (
+from fdi_repro.detect.limits import t2_limit_mean
+from fdi_repro.detect.pca import fit_pca
+from fdi_repro.detect.window import (
     WindowDetector,
     alarm_sequence,
     centroid_statistic,
     window_centroids,
 )
-from fdi_repro.pca import fit_pca, t2_limit_mean
 
 M = 5
 
@@ -391,7 +392,7 @@ def test_alarm_boundaries_defaults_and_dtypes():
     assert np.flatnonzero(onset).tolist() == [1, 3, 5]  # default rearm = 1: every rising edge
     fd_i, onset_i = alarm_sequence(cd, 1.0, valid=[1, 1, 1, 1, 1, 1])
     assert fd_i.dtype == bool and onset_i.dtype == bool
-    from fdi_repro.detection import latch
+    from fdi_repro.detect.window import latch
 
     ex = cd > 1.0
     assert np.flatnonzero(latch(ex, True)).tolist() == [1, 3, 5]

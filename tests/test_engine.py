@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from fdi_repro import experiments as ex
-from fdi_repro.detection import WindowDetector, alarm_sequence, centroid_statistic
+from fdi_repro.detect.window import WindowDetector, alarm_sequence, centroid_statistic
 from fdi_repro.diagnosis import DiagnosisConfig, diagnose, online_arx
 from fdi_repro.ident.arx import regressor_matrix
 from fdi_repro.ident.rls import ForgettingSchedule, RecursiveLeastSquares, rls

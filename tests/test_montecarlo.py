@@ -12,14 +12,14 @@ from scipy import stats
 from fdi_repro import cli
 from fdi_repro import metrics as M
 from fdi_repro import montecarlo as mc
-from fdi_repro.detection import window_centroids
+from fdi_repro.detect.limits import q_limit_jackson_mudholkar
+from fdi_repro.detect.window import window_centroids
 from fdi_repro.diagnosis import NominalModel, online_arx
 from fdi_repro.experiments import experiment_config, run_experiments, summarize
 from fdi_repro.loop.scenarios import DEFAULT_SCENARIOS, parse_scenario, run_seed
 from fdi_repro.loop.simulation import simulate
 from fdi_repro.mcplots import write_outputs
 from fdi_repro.mcsummary import summarize_table
-from fdi_repro.pca import q_limit_jackson_mudholkar
 from fdi_repro.signalpca import lagged_signals
 from fdi_repro.variants import VARIANTS, Variant, check_variants
 

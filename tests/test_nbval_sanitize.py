@@ -30,8 +30,8 @@ def test_config_parses():
     "text, expected",
     [
         (
-            "<fdi_repro.pca.PCAModel object at 0x7f3a2c1b9e50>",
-            "<fdi_repro.pca.PCAModel object at 0xADDRESS>",
+            "<fdi_repro.detect.pca.PCAModel object at 0x7f3a2c1b9e50>",
+            "<fdi_repro.detect.pca.PCAModel object at 0xADDRESS>",
         ),
         ("<Figure size 640x480 with 1 Axes>", "<Figure>"),
         ("<Figure size 533.333x400 with 8 Axes>", "<Figure>"),
@@ -56,8 +56,8 @@ def test_config_parses():
             "SITE-PACKAGES/numpy/core.py:3: RuntimeWarning",
         ),
         (
-            "/tmp2/clone/fdi_repro/pca.py:40: UserWarning: ...",
-            "FDI_REPRO/pca.py:40: UserWarning: ...",
+            "/tmp2/clone/fdi_repro/detect/pca.py:40: UserWarning: ...",
+            "FDI_REPRO/detect/pca.py:40: UserWarning: ...",
         ),
         ("169.01257001920283", "169.01257001"),
         ("2.293742049576409e-08", "2.29374204e-08"),

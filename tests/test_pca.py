@@ -1,18 +1,14 @@
-"""Tests of fdi_repro.pca (paper eq. (3)-(7))."""
+"""Tests of fdi_repro.detect.pca (paper eq. (3)-(7))."""
 
 import numpy as np
 import pytest
 from _match import whole as _msg
 from scipy import stats
 
-from fdi_repro.pca import (
-    PCAModel,
+from fdi_repro.detect.limits import (
     f_table_lookup,
-    fit_pca,
     q_limit_jackson_mudholkar,
     q_limit_window,
-    select_n_components,
-    spe,
     t2_factor,
     t2_limit,
     t2_limit_chi2,
@@ -21,6 +17,7 @@ from fdi_repro.pca import (
     t2_limit_window,
     window_variance_factors,
 )
+from fdi_repro.detect.pca import PCAModel, fit_pca, select_n_components, spe
 
 
 def _random_cov(rng, m, eigs):

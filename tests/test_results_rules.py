@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fdi_repro import results as R
-from fdi_repro.pca import f_table_lookup
+from fdi_repro.detect.limits import f_table_lookup
 
 OK, PARTLY, NOT = R.STATUSES
 

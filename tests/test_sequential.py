@@ -1,4 +1,5 @@
-"""Tests for fdi_repro.sequential and its kernels (CUSUM, log-likelihood ratios, episodes)."""
+"""Tests for fdi_repro.detect.sequential and its kernels (CUSUM, log-likelihood ratios,
+episodes)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from fdi_repro.sequential import (
+from fdi_repro.detect.sequential import (
     alarm_episodes,
     cusum,
     cusum_delay,

@@ -12,7 +12,7 @@ from .jit import BoolArray, FloatArray, IntArray, _kernel
 __all__ = ["cusum_kernel", "episodes_kernel"]
 
 
-# The recursions of the structured diagnosis (fdi_repro.sequential, signatures, structured):
+# The recursions of the structured diagnosis (fdi_repro.detect.sequential, signatures, structured):
 # CUSUMs, alarm episodes, and the switched fault responses of the fault signatures.
 
 

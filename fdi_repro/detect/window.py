@@ -25,8 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._engine import window as _window
-from ._validate import as_finite_array, check_int, check_positive
+from .._engine import window as _window
+from .._validate import as_finite_array, check_int, check_positive
 from .pca import PCAModel
 
 __all__ = [
@@ -215,8 +215,8 @@ class WindowDetector:
     model : PCAModel
         Nominal PCA model (eq. (3)-(6)).
     limit : float > 0
-        Threshold on ``cd`` (e.g. :func:`fdi_repro.pca.t2_limit_paper` or
-        :func:`fdi_repro.pca.t2_limit_mean`).
+        Threshold on ``cd`` (e.g. :func:`fdi_repro.detect.limits.t2_limit_paper` or
+        :func:`fdi_repro.detect.limits.t2_limit_mean`).
     window : int >= 2
         Window length ``L`` (paper: 15).
     n_runs : int >= 1

@@ -31,8 +31,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._engine.sequential import cusum_kernel, episodes_kernel
-from ._validate import as_finite_array, check_int, check_positive
+from .._engine.sequential import cusum_kernel, episodes_kernel
+from .._validate import as_finite_array, check_int, check_positive
 
 __all__ = [
     "variance_llr",
