@@ -107,7 +107,7 @@ def stages(s, n_runs: int) -> dict[str, float]:
     """Seconds of each stage of :func:`pipeline` for ``n_runs`` runs (best of 3, this thread
     count): the simulation, the on-line loop (VFF-RLS and detector) and the isolation pass."""
     from fdi_repro.diagnosis import isolation_signals, online_arx
-    from fdi_repro.isolation import InfluenceMatrix
+    from fdi_repro.isolate.influence_matrix import InfluenceMatrix
 
     cfg = experiment_config("F1a", s.loop)
     seeds = list(range(n_runs))

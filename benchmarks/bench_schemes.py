@@ -19,10 +19,10 @@ import argparse
 import time
 
 from fdi_repro.experiments import setup
+from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.montecarlo import parse_scenario, run_seed
 from fdi_repro.schemes import run_paper
-from fdi_repro.signatures import learn_family
 from fdi_repro.structured import fit_structured, run_structured
 
 

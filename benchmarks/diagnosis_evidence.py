@@ -37,9 +37,9 @@ from fdi_repro.experiments import DEFAULT_SEED, FAULT_TIME
 from fdi_repro.ident.arx import fit_arx
 from fdi_repro.ident.outputerror import PLANT_ORDER
 from fdi_repro.information import separability_rate
+from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.montecarlo import parse_scenario, run_seed
-from fdi_repro.signatures import learn_family
 from fdi_repro.structured import StructuredConfig, fit_structured, run_structured
 
 

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._validate import as_finite_array, check_int, check_positive
 from .diagnosis import DiagnosisConfig, NominalModel, isolation_signals, online_arx
-from .isolation import InfluenceMatrix
+from .isolate.influence_matrix import InfluenceMatrix
 from .loop.simulation import SimRecord
 from .schemes import SchemeResult
 

@@ -43,7 +43,7 @@ def _say(msg: str) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from .diagnosis import THRESHOLDS
     from .experiments import DEFAULT_SEED
-    from .influence import INFLUENCE_READINGS
+    from .isolate.influence import INFLUENCE_READINGS
 
     p = _OneLineParser(prog="fdi-repro", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)

@@ -8,8 +8,9 @@ Per sample ``k`` (one compiled loop over time, runs in parallel; :mod:`fdi_repro
 3. a detection onset at sample ``k`` is fed back to the RLS as ``k_f = k + 1``: the post-fault
    forgetting law acts from the next sample on ("k_f is updated after fault detection");
 4. from the first detection onset on, ``Delta theta = theta(k) - theta_nom`` is isolated by the
-   angle method and its magnitude estimated by eq. (12) (II.E, :mod:`fdi_repro.isolation`);
-   ``DiagnosisConfig(isolate="alarm")`` isolates only while the alarm is on.
+   angle method and its magnitude estimated by eq. (12) (II.E,
+   :mod:`fdi_repro.isolate.influence_matrix`); ``DiagnosisConfig(isolate="alarm")`` isolates only
+   while the alarm is on.
 
 Isolation does not feed back into the loop, so step 4 is a second compiled pass over the
 record; ``an(k)`` and ``fm(k)`` are computed at every sample (as plotted in Figs. 2–3), the
@@ -47,7 +48,7 @@ from .detect.limits import t2_limit, t2_limit_chi2, t2_limit_mean, t2_limit_pape
 from .detect.pca import PCAModel, fit_pca
 from .ident.arx import ARXOrder
 from .ident.rls import ForgettingSchedule, _schedule_args
-from .isolation import InfluenceMatrix
+from .isolate.influence_matrix import InfluenceMatrix
 from .loop.simulation import SimRecord
 
 __all__ = [
@@ -769,7 +770,7 @@ def diagnose(
     nominal : NominalModel
         From :func:`train_nominal`.
     imx : InfluenceMatrix
-        Influence matrix (e.g. :func:`fdi_repro.influence.influence_matrix`); its
+        Influence matrix (e.g. :func:`fdi_repro.isolate.influence.influence_matrix`); its
         ``theta_nom`` is replaced by ``nominal.theta_nom``.
     cfg : DiagnosisConfig
 

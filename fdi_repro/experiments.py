@@ -20,8 +20,14 @@ import numpy as np
 
 from ._validate import check_positive
 from .diagnosis import DiagnosisConfig, DiagnosisResult, NominalModel, diagnose, train_nominal
-from .influence import InfluenceSpec, InfluenceStudy, influence_for, influence_spec, influence_study
-from .isolation import InfluenceMatrix
+from .isolate.influence import (
+    InfluenceSpec,
+    InfluenceStudy,
+    influence_for,
+    influence_spec,
+    influence_study,
+)
+from .isolate.influence_matrix import InfluenceMatrix
 from .loop.scenarios import FAULT_TIME, Scenario
 from .loop.simulation import LoopConfig, simulate
 from .metrics import run_metrics
@@ -313,8 +319,8 @@ def setup(
         Influence vectors to compute (paper: R and Kp), each fitted with ``diagnosis.order``.
     influence : InfluenceSpec or str
         How the on-line influence matrix is obtained: an
-        :class:`~fdi_repro.influence.InfluenceSpec` or a name of
-        :data:`fdi_repro.influence.INFLUENCE_READINGS` (``"central"``, ``"secant-1.5"``,
+        :class:`~fdi_repro.isolate.influence.InfluenceSpec` or a name of
+        :data:`fdi_repro.isolate.influence.INFLUENCE_READINGS` (``"central"``, ``"secant-1.5"``,
         ``"secant-0.5"``, ``"asymptotic"``...); not one that depends on the fault
         (``factor="fault"``), which has no single matrix.
     nominal_record : SimRecord, optional

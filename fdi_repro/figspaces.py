@@ -27,7 +27,7 @@ from matplotlib.patches import Ellipse
 from .detect.window import window_centroids
 from .diagnosis import DiagnosisResult
 from .figbase import arm_step, check_result, check_run, iv_color, maybe_save, set_data, true_fault
-from .isolation import direct_angles
+from .isolate.influence_matrix import direct_angles
 
 __all__ = ["fig4_scores", "fig5_influence"]
 

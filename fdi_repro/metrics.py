@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._validate import check_positive
-from .isolation import UNKNOWN
+from .isolate.influence_matrix import UNKNOWN
 from .loop.scenarios import fault_label
 
 __all__ = [
@@ -755,9 +755,9 @@ def run_metrics(
     Notes
     -----
     Codes: ``+-(j + 1)`` name a template, 0 is "none" (or "not yet" while the alarm is on: a
-    scheme that waits for evidence), :data:`fdi_repro.isolation.UNKNOWN` is "unknown".
-    ``held_isolation_s`` is the time from the fault to the first sample from which the code
-    is the true one at every remaining sample (NaN if never held); ``named_template`` whether
+    scheme that waits for evidence), :data:`fdi_repro.isolate.influence_matrix.UNKNOWN` is
+    "unknown". ``held_isolation_s`` is the time from the fault to the first sample from which the
+    code is the true one at every remaining sample (NaN if never held); ``named_template`` whether
     any template was named after the fault.
     """
     onset = _as_2d_bool(onset, "onset")

@@ -90,7 +90,7 @@ from .diagnosis import (
 )
 from .experiments import DEFAULT_SEED, Setup, setup
 from .ident.rls import ForgettingSchedule
-from .isolation import InfluenceMatrix
+from .isolate.influence_matrix import InfluenceMatrix
 from .loop.scenarios import (
     DEFAULT_SCENARIOS,
     FAULT_TIME,

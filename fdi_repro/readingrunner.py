@@ -24,8 +24,8 @@ from .experiments import (
     summaries_from_metrics,
 )
 from .ident.rls import ForgettingSchedule
-from .influence import influence_for, influence_study
-from .isolation import InfluenceMatrix
+from .isolate.influence import influence_for, influence_study
+from .isolate.influence_matrix import InfluenceMatrix
 from .loop.linear import spectral_radius
 from .loop.simulation import LoopConfig, simulate
 from .metrics import run_metrics

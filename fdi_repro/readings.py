@@ -6,8 +6,8 @@ values cite the sentence of the paper they interpret; a *reading* picks one valu
 nothing but a configuration of the existing objects —
 :class:`~fdi_repro.loop.simulation.LoopConfig`, :class:`~fdi_repro.diagnosis.DiagnosisConfig`
 (with its :class:`~fdi_repro.ident.rls.ForgettingSchedule`), an
-:class:`~fdi_repro.influence.InfluenceSpec`, the ``theta_nom`` choice and the faults' ramp — built
-by :meth:`Reading.parts`, so that the same reading can be run by hand through
+:class:`~fdi_repro.isolate.influence.InfluenceSpec`, the ``theta_nom`` choice and the faults' ramp —
+built by :meth:`Reading.parts`, so that the same reading can be run by hand through
 :func:`fdi_repro.results.reproduce` (:meth:`Reading.reproduce`).
 :class:`fdi_repro.readingrunner.Runner` evaluates readings over many seeds and
 :func:`fdi_repro.readingsearch.search` runs the stated design over the space.
@@ -48,7 +48,7 @@ from .experiments import (
     RunSummary,
 )
 from .ident.rls import ForgettingSchedule
-from .influence import INFLUENCE_READINGS, InfluenceSpec
+from .isolate.influence import INFLUENCE_READINGS, InfluenceSpec
 from .loop.controller import PIController
 from .loop.scenarios import fault_label
 from .loop.simulation import LoopConfig

@@ -40,7 +40,7 @@ from .experiments import (
     setup,
     summarize,
 )
-from .influence import InfluenceSpec
+from .isolate.influence import InfluenceSpec
 from .loop.linear import spectral_radius, ultimate_gain
 from .loop.scenarios import fault_label
 from .loop.simulation import LoopConfig, simulate

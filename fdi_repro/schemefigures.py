@@ -17,7 +17,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ._validate import check_int
-from .isolation import UNKNOWN
+from .isolate.influence_matrix import UNKNOWN
 from .loop.simulation import SimRecord
 from .schemes import SchemeResult
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .diagnosis import DiagnosisConfig, NominalModel, diagnose
-from .isolation import UNKNOWN, InfluenceMatrix
+from .isolate.influence_matrix import UNKNOWN, InfluenceMatrix
 from .loop.simulation import SimRecord
 
 __all__ = ["UNKNOWN", "SchemeResult", "run_paper"]

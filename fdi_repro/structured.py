@@ -27,12 +27,11 @@ controller parity eps_c   Kp (and Ti)                       every plant or senso
    * controller channel only: least squares of ``Delta Kp`` on the signature, and ``Kp+`` /
      ``Kp-`` by its sign, unless the fit leaves a residual that the ``Kp`` signature does not
      explain (then :data:`~fdi_repro.schemes.UNKNOWN`);
-   * plant channel only: the switched ``R`` signature of :mod:`fdi_repro.signatures` is fitted
-     (size ``gamma``, and the switch sample between the CUSUM's change-time estimate and the
-     onset), and ``R+`` /
-     ``R-`` is named by the sign of ``gamma - 1`` *only if the fit explains the residual*: a
-     goodness-of-fit test at level ``alpha`` on the white residual (``sigma`` known from the
-     training run), with a relative model tolerance ``tolerance`` for the error of the
+   * plant channel only: the switched ``R`` signature of :mod:`fdi_repro.isolate.signatures` is
+     fitted (size ``gamma``, and the switch sample between the CUSUM's change-time estimate and
+     the onset), and ``R+`` / ``R-`` is named by the sign of ``gamma - 1`` *only if the fit explains
+     the residual*: a goodness-of-fit test at level ``alpha`` on the white residual (``sigma`` known
+     from the training run), with a relative model tolerance ``tolerance`` for the error of the
      identified nominal model (the idea of Doraiswami & Stevenson's robust influence matrix,
      paper ref. [5]).  A fit that fails is an :data:`~fdi_repro.schemes.UNKNOWN` fault — the
      inertia ``J`` changes the dynamics but not the operating point, the sensor gain makes the
@@ -68,9 +67,9 @@ from ._validate import check_choices, check_int, check_positive, check_probabili
 from .detect.sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
 from .ident.outputerror import OEModel, fit_oe
 from .ident.parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
+from .isolate.signatures import FaultFamily, SwitchedFit, fit_switched, learn_family, tangent_family
 from .loop.simulation import LoopConfig, SimRecord
 from .schemes import UNKNOWN, SchemeResult
-from .signatures import FaultFamily, SwitchedFit, fit_switched, learn_family, tangent_family
 
 __all__ = [
     "ABLATIONS",
@@ -242,7 +241,7 @@ def fit_structured(
         Nominal loop of the signature simulations.
     config : StructuredConfig
     family : FaultFamily, optional
-        Precomputed signatures (default :func:`fdi_repro.signatures.learn_family` of ``R``).
+        Precomputed signatures (default :func:`fdi_repro.isolate.signatures.learn_family` of ``R``).
     """
     if not isinstance(training, SimRecord):
         raise ValueError(f"training must be a SimRecord, got {type(training).__name__}")

@@ -12,7 +12,7 @@ variant                  what changes with respect to the paper's scheme
 ``paper``                nothing: VFF-RLS, T² limit 35.76 (F = 12.97, eq. 7 factor, gain
                          1.2), minimum-angle isolation, central-difference influence matrix
 ``projection``           isolation by the largest projection, eq. (14) (the same decisions,
-                         see :mod:`fdi_repro.isolation`)
+                         see :mod:`fdi_repro.isolate.influence_matrix`)
 ``secant``               secant influence vectors (chord to the x1.5 fault) instead of the
                          central derivative
 ``limit-mean``           T² limit for the mean of L independent observations (``"mean"``)

@@ -20,7 +20,7 @@ from matplotlib.patches import Ellipse  # noqa: E402
 
 from fdi_repro import figures  # noqa: E402
 from fdi_repro.experiments import FAULT_TIME, run_experiments, setup  # noqa: E402
-from fdi_repro.isolation import direct_angles  # noqa: E402
+from fdi_repro.isolate.influence_matrix import direct_angles  # noqa: E402
 
 
 @pytest.fixture(scope="module")

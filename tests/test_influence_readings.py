@@ -1,4 +1,4 @@
-"""How Omega is obtained (fdi_repro.influence): the named readings, the exact asymptotic LS
+"""How Omega is obtained (fdi_repro.isolate.influence): the named readings, the exact asymptotic LS
 projection of the linear loop against long simulated records, and the RLS steady states."""
 
 from dataclasses import replace
@@ -8,7 +8,7 @@ import pytest
 
 from fdi_repro.experiments import setup
 from fdi_repro.ident.arx import ARXOrder, fit_arx
-from fdi_repro.influence import (
+from fdi_repro.isolate.influence import (
     INFLUENCE_READINGS,
     InfluenceSpec,
     asymptotic_influence,

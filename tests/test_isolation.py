@@ -1,4 +1,5 @@
-"""Tests for fdi_repro.isolation (influence-matrix fault isolation, paper II.E eq. 8-14)."""
+"""Tests for fdi_repro.isolate.influence_matrix (influence-matrix fault isolation, paper II.E eq.
+8-14)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 from _match import whole as _msg
 
-from fdi_repro.isolation import (
+from fdi_repro.isolate.influence_matrix import (
     InfluenceMatrix,
     IsolationResult,
     direct_angles,
@@ -457,7 +458,7 @@ def test_angle_method_against_a_brute_force_oracle():
     """The compiled isolation equals the paper's rule written out with numpy: the smallest of
     the 2p direct and indirect angles (arccos of normalised dot products) picks the column and
     the sign, the magnitude is eq. (12)."""
-    from fdi_repro.isolation import InfluenceMatrix, direct_angles, isolate_by_angle
+    from fdi_repro.isolate.influence_matrix import InfluenceMatrix, direct_angles, isolate_by_angle
 
     rng = np.random.default_rng(3)
     W = rng.standard_normal((5, 3))
@@ -495,7 +496,7 @@ def _oracle_fi(D, W, normalize=True):
 
 
 def test_isolation_codes_equal_the_decisions_without_the_angles():
-    from fdi_repro.isolation import isolation_codes
+    from fdi_repro.isolate.influence_matrix import isolation_codes
 
     rng = np.random.default_rng(12)
     W = rng.standard_normal((5, 3)) * [1.0, 5.0, 0.2]  # unequal norms: the rules differ
@@ -539,7 +540,7 @@ def test_isolation_codes_equal_the_decisions_without_the_angles():
 def test_decisions_without_the_angles_skip_only_the_angles():
     # angles=False (the path of isolation_codes) leaves the angles NaN, as the kernel documents,
     # and changes nothing else: the same decisions and magnitudes as with the angles
-    from fdi_repro.isolation import _isolate
+    from fdi_repro.isolate.influence_matrix import _isolate
 
     rng = np.random.default_rng(14)
     W = rng.standard_normal((4, 3))
@@ -761,7 +762,7 @@ def test_isolation_kernel_equals_a_numpy_oracle_at_every_magnitude(imx3, scale):
     or under- or overflowing), the same numbers either way; near-parallel and near-antiparallel
     deviations (|cos| > 0.999, Kahan's formula) keep their tiny angles; ``angles=False`` gives
     the same decisions and magnitudes, and NaN angles."""
-    from fdi_repro.isolation import _isolate, isolation_codes
+    from fdi_repro.isolate.influence_matrix import _isolate, isolation_codes
 
     U = imx3.unit
     rng = np.random.default_rng(21)

@@ -1,4 +1,4 @@
-"""Tests for fdi_repro.mahalanobis (GLR isolation with the nominal covariance) and
+"""Tests for fdi_repro.isolate.mahalanobis (GLR isolation with the nominal covariance) and
 fdi_repro.arming (arming when the estimator has settled)."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from scipy import optimize, stats
 
 from fdi_repro.arming import run_paper_settled, settled_arm
 from fdi_repro.experiments import setup
+from fdi_repro.isolate.mahalanobis import GaussianTemplates, mahalanobis_glr, mahalanobis_isolation
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.mahalanobis import GaussianTemplates, mahalanobis_glr, mahalanobis_isolation
 from fdi_repro.schemes import UNKNOWN
 
 OMEGA = np.array([[1.0, 0.2], [0.5, -1.0], [0.0, 0.3]])

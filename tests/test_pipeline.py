@@ -16,8 +16,8 @@ from fdi_repro.experiments import (
 )
 from fdi_repro.ident.arx import ARXOrder, regressor_matrix
 from fdi_repro.ident.rls import ForgettingSchedule, rls
-from fdi_repro.influence import fit_theta, influence_matrix, influence_study
-from fdi_repro.isolation import InfluenceMatrix
+from fdi_repro.isolate.influence import fit_theta, influence_matrix, influence_study
+from fdi_repro.isolate.influence_matrix import InfluenceMatrix
 from fdi_repro.loop.plant import motor_tf
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.results import comparison, reproduce

@@ -340,7 +340,7 @@ def test_the_exact_asymptotic_fit_works_for_another_plant():
     from dataclasses import replace
 
     from fdi_repro.ident.arx import ARXOrder, fit_arx
-    from fdi_repro.influence import asymptotic_theta
+    from fdi_repro.isolate.influence import asymptotic_theta
 
     cfg = LoopConfig(motor=FlexibleShaftMotor(), reference=0.25)
     order = ARXOrder()

@@ -11,7 +11,7 @@ from fdi_repro import readings as RD
 from fdi_repro import readingsearch as RS
 from fdi_repro.diagnosis import DiagnosisConfig
 from fdi_repro.experiments import RunSummary
-from fdi_repro.influence import INFLUENCE_READINGS
+from fdi_repro.isolate.influence import INFLUENCE_READINGS
 from fdi_repro.loop.simulation import LoopConfig
 from fdi_repro.metrics import run_metrics
 from fdi_repro.results import STATUSES

@@ -1,4 +1,4 @@
-"""Tests for fdi_repro.signatures (switched fault signatures learned by simulation)."""
+"""Tests for fdi_repro.isolate.signatures (switched fault signatures learned by simulation)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import pytest
 
 from fdi_repro.ident.arx import regressor_matrix
 from fdi_repro.ident.outputerror import PLANT_ORDER, oe_simulate
+from fdi_repro.isolate.signatures import FaultFamily, fit_switched, learn_family, switched_response
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.signatures import FaultFamily, fit_switched, learn_family, switched_response
 
 LOOP = LoopConfig()
 FACTORS = tuple(np.round(np.arange(0.6, 1.61, 0.1), 2))

@@ -7,9 +7,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.schemes import UNKNOWN, SchemeResult
-from fdi_repro.signatures import learn_family
 from fdi_repro.structured import StructuredConfig, StructuredModel, fit_structured, run_structured
 
 LOOP = LoopConfig(duration=500.0)

@@ -42,12 +42,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.linalg import solve_discrete_lyapunov
 
-from ._validate import check_choices, check_int, check_positive
-from .ident.arx import ARXOrder, fit_arx, regressor_matrix
-from .ident.rls import ForgettingSchedule, rls
-from .isolation import InfluenceMatrix
-from .loop.linear import closed_loop_maps, spectral_radius
-from .loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
+from .._validate import check_choices, check_int, check_positive
+from ..ident.arx import ARXOrder, fit_arx, regressor_matrix
+from ..ident.rls import ForgettingSchedule, rls
+from ..loop.linear import closed_loop_maps, spectral_radius
+from ..loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
+from .influence_matrix import InfluenceMatrix
 
 __all__ = [
     "InfluenceStudy",

@@ -38,11 +38,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 
-from ._engine.signatures import switched_response_kernel, switched_rss_kernel
-from ._validate import as_finite_array, check_int, check_positive
-from .ident.arx import ARXOrder, fit_arx, regressor_matrix
-from .ident.outputerror import PLANT_ORDER, oe_simulate
-from .loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
+from .._engine.signatures import switched_response_kernel, switched_rss_kernel
+from .._validate import as_finite_array, check_int, check_positive
+from ..ident.arx import ARXOrder, fit_arx, regressor_matrix
+from ..ident.outputerror import PLANT_ORDER, oe_simulate
+from ..loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
 
 __all__ = [
     "tangent_family",

@@ -67,9 +67,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._engine import isolation as _isolation
-from ._validate import as_finite_array
-from .loop.scenarios import fault_label
+from .._engine import isolation as _isolation
+from .._validate import as_finite_array
+from ..loop.scenarios import fault_label
 
 __all__ = [
     "InfluenceMatrix",
