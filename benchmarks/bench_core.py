@@ -31,11 +31,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from fdi_repro.diagnosis import diagnose
 from fdi_repro.experiments import experiment_config, setup
 from fdi_repro.ident.arx import ARXOrder, regressor_matrix
 from fdi_repro.ident.rls import ForgettingSchedule, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
+from fdi_repro.schemes.paper.diagnosis import diagnose
 
 ORDER = ARXOrder()
 ROOT = Path(__file__).resolve().parents[1]
@@ -106,8 +106,8 @@ ISSUE_VARIANTS = ",".join(
 def stages(s, n_runs: int) -> dict[str, float]:
     """Seconds of each stage of :func:`pipeline` for ``n_runs`` runs (best of 3, this thread
     count): the simulation, the on-line loop (VFF-RLS and detector) and the isolation pass."""
-    from fdi_repro.diagnosis import isolation_signals, online_arx
     from fdi_repro.isolate.influence_matrix import InfluenceMatrix
+    from fdi_repro.schemes.paper.online import isolation_signals, online_arx
 
     cfg = experiment_config("F1a", s.loop)
     seeds = list(range(n_runs))

@@ -40,7 +40,7 @@ from fdi_repro.information import separability_rate
 from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.montecarlo import parse_scenario, run_seed
-from fdi_repro.structured import StructuredConfig, fit_structured, run_structured
+from fdi_repro.schemes.structured import StructuredConfig, fit_structured, run_structured
 
 
 def _sibling(name: str):

@@ -28,16 +28,21 @@ from pathlib import Path
 
 import numpy as np
 
-from fdi_repro.arming import run_paper_settled
 from fdi_repro.evaluation import evaluate_scenario
 from fdi_repro.experiments import DEFAULT_SEED, FAULT_TIME, setup
 from fdi_repro.isolate.influence_matrix import InfluenceMatrix
 from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.mahalanobis import run_paper_mahalanobis
 from fdi_repro.montecarlo import DEFAULT_SCENARIOS, run_seed
-from fdi_repro.schemes import run_paper
-from fdi_repro.structured import StructuredConfig, ablation_models, fit_structured, run_structured
+from fdi_repro.schemes.mahalanobis import run_paper_mahalanobis
+from fdi_repro.schemes.paper.diagnosis import run_paper
+from fdi_repro.schemes.settled import run_paper_settled
+from fdi_repro.schemes.structured import (
+    StructuredConfig,
+    ablation_models,
+    fit_structured,
+    run_structured,
+)
 
 VARIANTS = {
     "paper": "the paper's scheme (VFF-RLS, window PCA T2, minimum angle)",

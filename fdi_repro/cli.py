@@ -41,9 +41,9 @@ def _say(msg: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .diagnosis import THRESHOLDS
     from .experiments import DEFAULT_SEED
     from .isolate.influence import INFLUENCE_READINGS
+    from .schemes.paper.config import THRESHOLDS
 
     p = _OneLineParser(prog="fdi-repro", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)
@@ -222,7 +222,7 @@ def _readings(args: argparse.Namespace) -> int:
 def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``fdi-repro montecarlo``."""
     from .experiments import DEFAULT_SEED
-    from .variants import VARIANTS
+    from .schemes.variants import VARIANTS
 
     parser.add_argument("--runs", type=int, default=1000, help="runs per scenario (default 1000)")
     parser.add_argument(
@@ -288,7 +288,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from .mcplots import write_outputs
     from .mcsummary import headline
     from .montecarlo import build_plan, run_montecarlo
-    from .variants import DEFAULT_VARIANTS, check_variants
+    from .schemes.variants import DEFAULT_VARIANTS, check_variants
 
     runs = check_int(args.runs, "--runs", minimum=1)
     workers = check_int(args.workers, "--workers", minimum=1)
@@ -316,11 +316,11 @@ def _reproduce(args: argparse.Namespace) -> int:
     # Saving PNGs needs no screen; choose the file backend unless the caller chose one.
     os.environ.setdefault("MPLBACKEND", "Agg")
     from . import figures
-    from .diagnosis import DiagnosisConfig
     from .loop.scenarios import fault_label
     from .loop.simulation import LoopConfig
     from .outputs import write_text
     from .results import comparison_markdown, dumps, reproduce
+    from .schemes.paper.config import DiagnosisConfig
 
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
@@ -363,7 +363,7 @@ def _reproduce_structured(args: argparse.Namespace, loop) -> int:
     from .metrics import run_metrics
     from .outputs import write_json, write_text
     from .schemefigures import fig_structured
-    from .structured import fit_structured, run_structured, structured_signals
+    from .schemes.structured import fit_structured, run_structured, structured_signals
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""The target measures of issue 10 computed from a :class:`~fdi_repro.schemes.SchemeResult`.
+"""The target measures of issue 10 computed from a :class:`~fdi_repro.schemes.base.SchemeResult`.
 
 One function, :func:`evaluate_scenario`, turns the per-sample output of any scheme on the
 ``N`` runs of one scenario into the numbers of the targets table, each fraction with its 95 %
@@ -15,9 +15,9 @@ Wilson interval (:func:`fdi_repro.metrics.wilson_interval`) and its number of ru
   sample after the fault.
 
 Labels: ``"R+"``, ``"Kp-"``... for codes ``+-(j + 1)``, ``"unknown"`` for
-:data:`~fdi_repro.schemes.UNKNOWN`, ``"not yet"`` for 0 while the alarm is on, ``"none"`` for 0
-with the alarm off, ``"undetected"`` when there is no detection (or the horizon falls after the
-end of the run).
+:data:`~fdi_repro.isolate.influence_matrix.UNKNOWN`, ``"not yet"`` for 0 while the alarm is on,
+``"none"`` for 0 with the alarm off, ``"undetected"`` when there is no detection (or the horizon
+falls after the end of the run).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 
 from . import metrics as M
 from ._validate import check_positive
-from .schemes import SchemeResult
+from .schemes.base import SchemeResult
 
 __all__ = ["TARGETS", "evaluate_scenario", "fraction"]
 

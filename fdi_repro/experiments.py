@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 
 from ._validate import check_positive
-from .diagnosis import DiagnosisConfig, DiagnosisResult, NominalModel, diagnose, train_nominal
 from .isolate.influence import (
     InfluenceSpec,
     InfluenceStudy,
@@ -31,6 +30,9 @@ from .isolate.influence_matrix import InfluenceMatrix
 from .loop.scenarios import FAULT_TIME, Scenario
 from .loop.simulation import LoopConfig, simulate
 from .metrics import run_metrics
+from .schemes.paper.config import DiagnosisConfig
+from .schemes.paper.diagnosis import DiagnosisResult, diagnose
+from .schemes.paper.nominal import NominalModel, train_nominal
 
 __all__ = [
     "FAULT_TIME",

@@ -25,10 +25,11 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from ._validate import check_choices, check_int, check_positive
-from .diagnosis import THRESHOLDS, DiagnosisConfig, DiagnosisResult, ThresholdMode
 from .experiments import DEFAULT_SEED, FAULT_TIME, RunSummary, Setup, run_configs, setup, summarize
 from .figures import fig_signals
 from .loop.simulation import FAULT_PARAMETERS, LoopConfig
+from .schemes.paper.config import THRESHOLDS, DiagnosisConfig, ThresholdMode
+from .schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = [
     "VERDICTS",
@@ -253,7 +254,7 @@ def explore(
     delay : int
         Loop transport delay [samples] (>= 0; the default 5 makes the paper's nk = 6).
     threshold : str
-        Detection threshold mode, one of :data:`~fdi_repro.diagnosis.THRESHOLDS`.
+        Detection threshold mode, one of :data:`~fdi_repro.schemes.paper.config.THRESHOLDS`.
     influence : sequence of str
         Parameters with an influence vector (eq. 9), at least one, no repeats; the paper's are
         ``("R", "Kp")``.

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from .diagnosis import DiagnosisResult
+from .schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = [
     "IV_COLORS",
@@ -42,7 +42,8 @@ TRUE_STYLE = dict(color="k", lw=1.2, ls=":")
 
 
 def check_result(result: Any) -> DiagnosisResult:
-    """``result`` if it is a :class:`~fdi_repro.diagnosis.DiagnosisResult`, else ValueError."""
+    """``result`` if it is a :class:`~fdi_repro.schemes.paper.diagnosis.DiagnosisResult`, else
+    ValueError."""
     if not isinstance(result, DiagnosisResult):
         raise ValueError(f"result must be a DiagnosisResult, got {type(result).__name__}")
     return result

@@ -7,8 +7,8 @@ fig_signals            Figs. 2-3: r, y, u, cd, an, fm, fd, fi versus time (IV.A)
 fig2, fig3             the same with the paper's captions (F1a, F1b)
 =====================  =====================================================================
 
-Drawn from a :class:`fdi_repro.diagnosis.DiagnosisResult`, never re-running an algorithm;
-re-exported by :mod:`fdi_repro.figures`.
+Drawn from a :class:`fdi_repro.schemes.paper.diagnosis.DiagnosisResult`, never re-running an
+algorithm; re-exported by :mod:`fdi_repro.figures`.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from os import PathLike
 import numpy as np
 from matplotlib.figure import Figure
 
-from .diagnosis import DiagnosisResult
 from .figbase import (
     FAULT_LINE,
     TRUE_STYLE,
@@ -32,6 +31,7 @@ from .figbase import (
     set_data,
     true_fault,
 )
+from .schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = ["fig_signals", "fig2", "fig3"]
 

@@ -7,8 +7,8 @@ fig4_scores            Fig. 4: PCA scores and the T^2 threshold ellipse of eq. (
 fig5_influence         Fig. 5: influence vectors and feature deviation in the {a1; a2} plane
 =====================  =====================================================================
 
-Drawn from a :class:`fdi_repro.diagnosis.DiagnosisResult`, never re-running an algorithm;
-re-exported by :mod:`fdi_repro.figures`.
+Drawn from a :class:`fdi_repro.schemes.paper.diagnosis.DiagnosisResult`, never re-running an
+algorithm; re-exported by :mod:`fdi_repro.figures`.
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse
 
 from .detect.window import window_centroids
-from .diagnosis import DiagnosisResult
 from .figbase import arm_step, check_result, check_run, iv_color, maybe_save, set_data, true_fault
 from .isolate.influence_matrix import direct_angles
+from .schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = ["fig4_scores", "fig5_influence"]
 

@@ -4,7 +4,7 @@ Every function here works on plain numpy arrays with a leading run axis and no k
 loop, so it can be tested on synthetic cases with known answers.  Conventions:
 
 * ``onset`` is a boolean array of shape ``(N, K)``: True at the detection instants (the first
-  sample of each alarm), as in :class:`fdi_repro.diagnosis.DiagnosisResult`.
+  sample of each alarm), as in :class:`fdi_repro.schemes.paper.diagnosis.DiagnosisResult`.
 * ``fault_step`` is the sample index at which the fault takes effect, one per run, shape
   ``(N,)`` (or a scalar broadcast to all runs).  A fault-free run uses ``fault_step = K``:
   its "pre-fault" region is the whole run.
@@ -384,7 +384,7 @@ def code_labels(
     names : sequence of str
     unknown_code : int, optional
         A code outside ``[-p, p]`` that means "unknown fault" (e.g.
-        :data:`fdi_repro.schemes.UNKNOWN`), labelled ``"unknown"``.
+        :data:`fdi_repro.isolate.influence_matrix.UNKNOWN`), labelled ``"unknown"``.
 
     Returns
     -------

@@ -2,9 +2,9 @@
 
 The paper shows one run per fault.  Here every *scenario* (:mod:`fdi_repro.loop.scenarios`: a fault,
 parameter and factor, or no fault) is simulated ``N`` times with independent noise, and every
-run is diagnosed by several *variants* of the scheme (:mod:`fdi_repro.variants`) on the **same**
-records, so that the comparisons are paired.  This module holds the plan (everything off-line,
-computed once), the chunk runner and the per-run result table; :mod:`fdi_repro.mcsummary`
+run is diagnosed by several *variants* of the scheme (:mod:`fdi_repro.schemes.variants`) on the
+**same** records, so that the comparisons are paired.  This module holds the plan (everything
+off-line, computed once), the chunk runner and the per-run result table; :mod:`fdi_repro.mcsummary`
 summarises it with intervals and writes it, :mod:`fdi_repro.mcplots` draws it.
 
 Seeds and reproducibility
@@ -17,9 +17,9 @@ across scenarios, and every variant sees exactly the same record.  Results depen
 On-line loops
 -------------
 Variants that share a detection rule share one compiled on-line loop
-(:func:`fdi_repro.diagnosis.online_arx`, rows stacked).  Variants that never feed the detection
-back into the estimator share one trajectory: the open-loop row (no alarm at all) carries it,
-and each such variant's alarms are its statistic run through the detector's latch.  Isolation
+(:func:`fdi_repro.schemes.paper.online.online_arx`, rows stacked).  Variants that never feed the
+detection back into the estimator share one trajectory: the open-loop row (no alarm at all) carries
+it, and each such variant's alarms are its statistic run through the detector's latch.  Isolation
 does not feed back, so it is computed afterwards on the post-fault part of the estimates; the
 decision at every sample (no trigonometry), the angles and magnitudes in the final tail only.
 For the ``paper`` variant the per-run numbers equal those of
@@ -76,18 +76,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from . import metrics as M
 from ._validate import check_int, check_positive
-from .arming import settled_arm
 from .detect.limits import q_limit_window
 from .detect.window import latch
-from .diagnosis import (
-    DiagnosisConfig,
-    NominalModel,
-    OnlineResult,
-    isolation_signals,
-    online_arx,
-    threshold,
-    train_nominal,
-)
 from .experiments import DEFAULT_SEED, Setup, setup
 from .ident.rls import ForgettingSchedule
 from .isolate.influence_matrix import InfluenceMatrix
@@ -101,9 +91,13 @@ from .loop.scenarios import (
     run_seed,
 )
 from .loop.simulation import LoopConfig, simulate
-from .signalpca import SignalPCADetector, signal_pca_detector
-from .structured import StructuredModel, fit_structured, run_structured
-from .variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
+from .schemes.paper.config import DiagnosisConfig
+from .schemes.paper.nominal import NominalModel, threshold, train_nominal
+from .schemes.paper.online import OnlineResult, isolation_signals, online_arx
+from .schemes.settled import settled_arm
+from .schemes.signalpca import SignalPCADetector, signal_pca_detector
+from .schemes.structured import StructuredModel, fit_structured, run_structured
+from .schemes.variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
 
 __all__ = [
     "MonteCarloPlan",
@@ -158,7 +152,8 @@ class MonteCarloPlan:
     constant_cfg : DiagnosisConfig
     signal : SignalPCADetector or None
     structured : StructuredModel or None
-        The structured scheme's off-line model (:func:`fdi_repro.structured.fit_structured`).
+        The structured scheme's off-line model
+        (:func:`fdi_repro.schemes.structured.fit_structured`).
     roc : bool
         Whether the open-loop row of the ROC is simulated.
     roc_window : float
@@ -166,8 +161,8 @@ class MonteCarloPlan:
     fault_time : float
         Fault time of the scenarios [s].
     settled_fraction, settled_latest : float
-        Settled arming (:func:`fdi_repro.arming.settled_arm`): the fraction of the limit the
-        open-loop statistic must stay under for a window, and the latest arming time [s].
+        Settled arming (:func:`fdi_repro.schemes.settled.settled_arm`): the fraction of the limit
+        the open-loop statistic must stay under for a window, and the latest arming time [s].
     horizons : tuple of float
         Confusion-matrix horizons after detection [s] (the end of the run is added).
     tail : float
@@ -286,7 +281,7 @@ def build_plan(
     scenarios : sequence of scenario specs
         Scenario specs (:func:`fdi_repro.loop.scenarios.parse_scenario`), or one name.
     variants : sequence of str or Variant
-        Names from :data:`fdi_repro.variants.VARIANTS`, or new :class:`Variant` objects.
+        Names from :data:`fdi_repro.schemes.variants.VARIANTS`, or new :class:`Variant` objects.
     s : Setup, optional
         The paper's set-up (default :func:`fdi_repro.experiments.setup` ``()``), central
         influence vectors.
@@ -719,7 +714,7 @@ def run_montecarlo(
         Scenario specs (default :data:`~fdi_repro.loop.scenarios.DEFAULT_SCENARIOS`); ignored when
         ``plan`` is given.
     variants : sequence of str or Variant
-        Default all of :data:`~fdi_repro.variants.VARIANTS`; ignored when ``plan`` is given.
+        Default all of :data:`~fdi_repro.schemes.variants.VARIANTS`; ignored when ``plan`` is given.
     seed : int >= 0
         Base seed (:func:`~fdi_repro.loop.scenarios.run_seed`).
     workers : int >= 1

@@ -17,7 +17,6 @@ from dataclasses import replace
 import numpy as np
 
 from ._validate import check_int
-from .diagnosis import DiagnosisConfig, NominalModel, isolation_signals, online_arx, train_nominal
 from .experiments import (
     experiment_config,
     nominal_model,
@@ -40,6 +39,9 @@ from .readings import (
     run_claims,
 )
 from .results import STATUSES, offline_statuses, relay_tuning
+from .schemes.paper.config import DiagnosisConfig
+from .schemes.paper.nominal import NominalModel, train_nominal
+from .schemes.paper.online import isolation_signals, online_arx
 
 __all__ = ["Runner"]
 

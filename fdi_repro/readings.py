@@ -4,8 +4,9 @@ The paper leaves many implementation choices open.  Each open choice is an :clas
 values cite the sentence of the paper they interpret; a *reading* picks one value per axis
 (:data:`AXES`; unnamed axes keep their default, the package's configuration).  A reading is
 nothing but a configuration of the existing objects —
-:class:`~fdi_repro.loop.simulation.LoopConfig`, :class:`~fdi_repro.diagnosis.DiagnosisConfig`
-(with its :class:`~fdi_repro.ident.rls.ForgettingSchedule`), an
+:class:`~fdi_repro.loop.simulation.LoopConfig`,
+:class:`~fdi_repro.schemes.paper.config.DiagnosisConfig` (with its
+:class:`~fdi_repro.ident.rls.ForgettingSchedule`), an
 :class:`~fdi_repro.isolate.influence.InfluenceSpec`, the ``theta_nom`` choice and the faults' ramp —
 built by :meth:`Reading.parts`, so that the same reading can be run by hand through
 :func:`fdi_repro.results.reproduce` (:meth:`Reading.reproduce`).
@@ -42,7 +43,6 @@ from typing import Any
 import numpy as np
 
 from .detect.limits import t2_limit_paper
-from .diagnosis import DiagnosisConfig
 from .experiments import (
     FAULT_TIME,
     RunSummary,
@@ -54,6 +54,7 @@ from .loop.scenarios import fault_label
 from .loop.simulation import LoopConfig
 from .metrics import wilson_interval
 from .results import ROW_KEYS, STATUSES, fault_statuses
+from .schemes.paper.config import DiagnosisConfig
 
 __all__ = [
     "AxisValue",

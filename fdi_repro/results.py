@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 
 from .detect.limits import f_table_lookup, t2_factor
-from .diagnosis import DiagnosisConfig, DiagnosisResult
 from .experiments import (
     DEFAULT_SEED,
     FAULT_TIME,
@@ -47,6 +46,8 @@ from .loop.simulation import LoopConfig, simulate
 from .loop.tuning import relay_autotune
 from .metrics import fraction_summary
 from .outputs import to_jsonable
+from .schemes.paper.config import DiagnosisConfig
+from .schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = [
     "Reproduction",

@@ -1,4 +1,4 @@
-"""The paper's Figs. 2–3 redrawn for the structured scheme (:mod:`fdi_repro.structured`).
+"""The paper's Figs. 2–3 redrawn for the structured scheme (:mod:`fdi_repro.schemes.structured`).
 
 The same layout as the paper's figures where the signals exist — reference, output and
 controller output on top, the detection and isolation signals at the bottom — with the
@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 from ._validate import check_int
 from .isolate.influence_matrix import UNKNOWN
 from .loop.simulation import SimRecord
-from .schemes import SchemeResult
+from .schemes.base import SchemeResult
 
 __all__ = ["fig_structured"]
 
@@ -40,9 +40,9 @@ def fig_structured(
     record : SimRecord
         The simulated runs.
     result : SchemeResult
-        From :func:`fdi_repro.structured.run_structured` on ``record``.
+        From :func:`fdi_repro.schemes.structured.run_structured` on ``record``.
     signals : dict of str
-        From :func:`fdi_repro.structured.structured_signals` on ``record``.
+        From :func:`fdi_repro.schemes.structured.structured_signals` on ``record``.
     run : int
         Which run to draw.
     title : str, optional

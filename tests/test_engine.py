@@ -16,10 +16,12 @@ import pytest
 
 from fdi_repro import experiments as ex
 from fdi_repro.detect.window import WindowDetector, alarm_sequence, centroid_statistic
-from fdi_repro.diagnosis import DiagnosisConfig, diagnose, online_arx
 from fdi_repro.ident.arx import regressor_matrix
 from fdi_repro.ident.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.schemes.paper.diagnosis import diagnose
+from fdi_repro.schemes.paper.online import online_arx
 
 DATA = Path(__file__).parent / "data" / "reference_numpy_engine.npz"
 
@@ -142,7 +144,7 @@ def test_stepwise_rls_equals_the_whole_record_kernel():
 
 
 def test_open_loop_estimates_equal_rls():
-    from fdi_repro.diagnosis import open_loop_estimates
+    from fdi_repro.schemes.paper.nominal import open_loop_estimates
 
     rec = simulate(LoopConfig(duration=200.0), [1, 2])
     cfg = DiagnosisConfig()
@@ -251,8 +253,9 @@ STALE_PROBE = """
 import sys
 
 import numpy as np
-from fdi_repro.diagnosis import DiagnosisConfig, open_loop_estimates
 from fdi_repro.loop.simulation import LoopConfig, SimRecord
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.schemes.paper.nominal import open_loop_estimates
 
 K = 120
 gen = np.random.default_rng(0)
@@ -378,7 +381,7 @@ def test_the_sampling_period_is_given_once():
 def test_threshold_as_a_number_or_a_callable(s):
     from dataclasses import replace
 
-    from fdi_repro.diagnosis import threshold
+    from fdi_repro.schemes.paper.nominal import threshold
 
     a, n = s.nominal.pca.n_components, s.nominal.samples.shape[0]
     assert threshold(replace(s.diagnosis, threshold=20.0), a, n) == 20.0

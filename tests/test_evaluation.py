@@ -7,8 +7,9 @@ import pytest
 from scipy import stats
 
 from fdi_repro.evaluation import evaluate_scenario, fraction
+from fdi_repro.isolate.influence_matrix import UNKNOWN
 from fdi_repro.metrics import poisson_rate_interval, wilson_interval
-from fdi_repro.schemes import UNKNOWN, SchemeResult
+from fdi_repro.schemes.base import SchemeResult
 
 K, KF, ARM, TS = 100, 60, 10, 1.0
 

@@ -341,8 +341,8 @@ def test_path_argument_saves(res, tmp_path):
 
 
 def test_fig4_with_one_component_draws_the_threshold_interval():
-    from fdi_repro.diagnosis import DiagnosisConfig
     from fdi_repro.experiments import run_experiments, setup
+    from fdi_repro.schemes.paper.config import DiagnosisConfig
 
     s1 = setup(diagnosis=DiagnosisConfig(n_components=1))
     res1 = run_experiments(["F1b"], [7], s1)

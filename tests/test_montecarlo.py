@@ -14,14 +14,15 @@ from fdi_repro import metrics as M
 from fdi_repro import montecarlo as mc
 from fdi_repro.detect.limits import q_limit_jackson_mudholkar
 from fdi_repro.detect.window import window_centroids
-from fdi_repro.diagnosis import NominalModel, online_arx
 from fdi_repro.experiments import experiment_config, run_experiments, summarize
 from fdi_repro.loop.scenarios import DEFAULT_SCENARIOS, parse_scenario, run_seed
 from fdi_repro.loop.simulation import simulate
 from fdi_repro.mcplots import write_outputs
 from fdi_repro.mcsummary import summarize_table
-from fdi_repro.signalpca import lagged_signals
-from fdi_repro.variants import VARIANTS, Variant, check_variants
+from fdi_repro.schemes.paper.nominal import NominalModel
+from fdi_repro.schemes.paper.online import online_arx
+from fdi_repro.schemes.signalpca import lagged_signals
+from fdi_repro.schemes.variants import VARIANTS, Variant, check_variants
 
 SEED = 3
 N = 4
@@ -367,9 +368,10 @@ def test_run_montecarlo_bad_arguments(plan):
 
 def test_structured_and_settled_arming_variants_equal_their_direct_runs(seeds):
     """The Monte Carlo's structured and settled-arming rows are those of the schemes run
-    directly (fdi_repro.structured.run_structured, fdi_repro.arming.run_paper_settled)."""
-    from fdi_repro.arming import run_paper_settled
-    from fdi_repro.structured import run_structured
+    directly (fdi_repro.schemes.structured.run_structured,
+    fdi_repro.schemes.settled.run_paper_settled)."""
+    from fdi_repro.schemes.settled import run_paper_settled
+    from fdi_repro.schemes.structured import run_structured
 
     plan = mc.build_plan(["nominal", "R*1.5", "J*1.5"], ["structured", "settled-arming"], roc=False)
     r = mc.run_montecarlo(N, plan=plan, seed=SEED)

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from _latch_oracle import latch_oracle as _latch_oracle
 
-from fdi_repro.diagnosis import DiagnosisConfig, diagnose, threshold, train_nominal
 from fdi_repro.experiments import (
     DEFAULT_SEED,
     FAULT_TIME,
@@ -21,6 +20,9 @@ from fdi_repro.isolate.influence_matrix import InfluenceMatrix
 from fdi_repro.loop.plant import motor_tf
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.results import comparison, reproduce
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.schemes.paper.diagnosis import diagnose
+from fdi_repro.schemes.paper.nominal import threshold, train_nominal
 
 
 @pytest.fixture(scope="module")

@@ -9,12 +9,12 @@ import pytest
 from fdi_repro import readingrunner as RR
 from fdi_repro import readings as RD
 from fdi_repro import readingsearch as RS
-from fdi_repro.diagnosis import DiagnosisConfig
 from fdi_repro.experiments import RunSummary
 from fdi_repro.isolate.influence import INFLUENCE_READINGS
 from fdi_repro.loop.simulation import LoopConfig
 from fdi_repro.metrics import run_metrics
 from fdi_repro.results import STATUSES
+from fdi_repro.schemes.paper.config import DiagnosisConfig
 
 OK, PARTLY, NOT = STATUSES
 

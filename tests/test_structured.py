@@ -1,4 +1,5 @@
-"""End-to-end tests of the structured scheme (fdi_repro.structured) and the scheme interface."""
+"""End-to-end tests of the structured scheme (fdi_repro.schemes.structured) and the scheme
+interface."""
 
 from __future__ import annotations
 
@@ -7,10 +8,16 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from fdi_repro.isolate.influence_matrix import UNKNOWN
 from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.schemes import UNKNOWN, SchemeResult
-from fdi_repro.structured import StructuredConfig, StructuredModel, fit_structured, run_structured
+from fdi_repro.schemes.base import SchemeResult
+from fdi_repro.schemes.structured import (
+    StructuredConfig,
+    StructuredModel,
+    fit_structured,
+    run_structured,
+)
 
 LOOP = LoopConfig(duration=500.0)
 T_FAULT = 300.0
@@ -143,7 +150,7 @@ def test_scheme_result_validation():
 
 
 def test_signals_for_figures(model, results):
-    from fdi_repro.structured import structured_signals
+    from fdi_repro.schemes.structured import structured_signals
 
     rec, res = results
     sig = structured_signals(rec.run(0), model)
@@ -157,7 +164,7 @@ def test_signals_for_figures(model, results):
 
 def test_ablation_models_take_away_one_ingredient_each():
     from fdi_repro.loop.simulation import LoopConfig, simulate
-    from fdi_repro.structured import ABLATIONS, ablation_models, fit_structured
+    from fdi_repro.schemes.structured import ABLATIONS, ablation_models, fit_structured
 
     base = fit_structured(simulate(LoopConfig(), [20051]))
     ab = ablation_models(base)

@@ -16,8 +16,8 @@ One implementation, three interfaces: the window mean, the T^2 of the centroid a
 the compiled steps of :mod:`fdi_repro._engine`, run over whole records by
 :func:`window_centroids` / :func:`centroid_statistic` / :func:`alarm_sequence` (off-line), one
 sample per call by :class:`WindowDetector` (on-line, batched over runs), and inside the
-diagnosis loop (:func:`fdi_repro.diagnosis.online_arx`).  Fed the same samples, the three give
-the same numbers bit for bit.
+diagnosis loop (:func:`fdi_repro.schemes.paper.online.online_arx`).  Fed the same samples, the three
+give the same numbers bit for bit.
 """
 
 from __future__ import annotations

@@ -64,9 +64,9 @@ class ForgettingSchedule:
     ----------
     Ts : float or None
         Sampling period [s].  None (the default) means "the loop's": a
-        :class:`~fdi_repro.diagnosis.DiagnosisConfig` fills in the sampling period of the loop it
-        diagnoses, so it is given once (in :class:`~fdi_repro.loop.simulation.LoopConfig`); used on
-        its own (:func:`rls`, :class:`RecursiveLeastSquares`) an unset period is the paper's
+        :class:`~fdi_repro.schemes.paper.config.DiagnosisConfig` fills in the sampling period of the
+        loop it diagnoses, so it is given once (in :class:`~fdi_repro.loop.simulation.LoopConfig`);
+        used on its own (:func:`rls`, :class:`RecursiveLeastSquares`) an unset period is the paper's
         1/3 s.
     tau_s, tau_n, tau_f, beta : float
         Memory horizons and decay constant [s] (paper: 20, 120, 10, 12).

@@ -1,34 +1,32 @@
-"""The interface every diagnosis scheme offers to the evaluation, and the paper's scheme behind it.
+"""The interface every diagnosis scheme offers to the evaluation.
 
 A *scheme* is an off-line ``fit_<scheme>(...)`` that returns a frozen model and an on-line
 ``run_<scheme>(record, model) -> SchemeResult``.  :class:`SchemeResult` carries, per run and
-sample, what the evaluation (:mod:`fdi_repro.evaluation`) needs and nothing else:
+sample, what the evaluation (:mod:`fdi_repro.studies.evaluation`) needs and nothing else:
 
 * ``fd`` (N, K) bool — the alarm is on;
 * ``onset`` (N, K) bool — first sample of each alarm (a detection instant);
 * ``fi`` (N, K) int — the isolation: ``+(j + 1)`` / ``-(j + 1)`` for an increase / decrease
   of parameter ``names[j]``, ``0`` for none or "not yet isolated" (alarm on, decision
-  pending), and :data:`UNKNOWN` for "a fault, but none of the templates explains it";
+  pending), and :data:`~fdi_repro.isolate.influence_matrix.UNKNOWN` for "a fault, but none of
+  the templates explains it";
 * ``magnitude`` (N, K) float — estimated ``Delta gamma`` of the isolated parameter (NaN
   where nothing is isolated);
 * ``cost_s`` — wall-clock seconds of the on-line part (the simulation excluded).
 
-:func:`run_paper` wraps the paper's scheme (:func:`fdi_repro.diagnosis.diagnose`) in this
-interface, so the paper and the new schemes are evaluated by one function on the same records.
+:func:`fdi_repro.schemes.paper.diagnosis.run_paper` wraps the paper's scheme in this interface,
+so the paper and the new schemes are evaluated by one function on the same records.
 """
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from .diagnosis import DiagnosisConfig, NominalModel, diagnose
-from .isolate.influence_matrix import UNKNOWN, InfluenceMatrix
-from .loop.simulation import SimRecord
+from ..isolate.influence_matrix import UNKNOWN
 
-__all__ = ["UNKNOWN", "SchemeResult", "run_paper"]
+__all__ = ["SchemeResult"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,36 +81,3 @@ class SchemeResult:
     @property
     def shape(self) -> tuple[int, int]:
         return tuple(np.asarray(self.fd).shape)
-
-
-def run_paper(
-    record: SimRecord,
-    nominal: NominalModel,
-    imx: InfluenceMatrix,
-    cfg: DiagnosisConfig = DiagnosisConfig(),
-    scheme: str = "paper",
-) -> SchemeResult:
-    """The paper's scheme (VFF-RLS, window PCA, minimum angle) as a :class:`SchemeResult`.
-
-    ``fi`` is the paper's isolation signal; the paper has no "unknown" and no "not yet".
-    ``magnitude`` is eq. (12) along the isolated template where ``fi != 0``.
-    """
-    if not isinstance(record, SimRecord):
-        raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
-    t0 = time.perf_counter()
-    res = diagnose(record, nominal, imx, cfg)
-    cost = time.perf_counter() - t0
-    fi = res.fi.astype(np.int64)
-    col = np.clip(np.abs(fi) - 1, 0, imx.p - 1)
-    mag = np.take_along_axis(res.fm, col[..., None], axis=-1)[..., 0]
-    mag = np.where(fi != 0, mag, np.nan)
-    return SchemeResult(
-        fd=res.fd.copy(),
-        onset=res.onset.copy(),
-        fi=fi,
-        magnitude=mag,
-        names=tuple(imx.names),
-        Ts=record.Ts,
-        cost_s=cost,
-        scheme=scheme,
-    )

@@ -26,17 +26,18 @@ controller parity eps_c   Kp (and Ti)                       every plant or senso
 
    * controller channel only: least squares of ``Delta Kp`` on the signature, and ``Kp+`` /
      ``Kp-`` by its sign, unless the fit leaves a residual that the ``Kp`` signature does not
-     explain (then :data:`~fdi_repro.schemes.UNKNOWN`);
+     explain (then :data:`~fdi_repro.isolate.influence_matrix.UNKNOWN`);
    * plant channel only: the switched ``R`` signature of :mod:`fdi_repro.isolate.signatures` is
      fitted (size ``gamma``, and the switch sample between the CUSUM's change-time estimate and
      the onset), and ``R+`` / ``R-`` is named by the sign of ``gamma - 1`` *only if the fit explains
      the residual*: a goodness-of-fit test at level ``alpha`` on the white residual (``sigma`` known
      from the training run), with a relative model tolerance ``tolerance`` for the error of the
      identified nominal model (the idea of Doraiswami & Stevenson's robust influence matrix,
-     paper ref. [5]).  A fit that fails is an :data:`~fdi_repro.schemes.UNKNOWN` fault — the
-     inertia ``J`` changes the dynamics but not the operating point, the sensor gain makes the
-     output jump at the fault, and no ``R`` template does either;
-   * both channels: :data:`~fdi_repro.schemes.UNKNOWN` (no single template explains two).
+     paper ref. [5]).  A fit that fails is an :data:`~fdi_repro.isolate.influence_matrix.UNKNOWN`
+     fault — the inertia ``J`` changes the dynamics but not the operating point, the sensor gain
+     makes the output jump at the fault, and no ``R`` template does either;
+   * both channels: :data:`~fdi_repro.isolate.influence_matrix.UNKNOWN` (no single template explains
+     two).
 
    A template is named only when, in addition, its log-likelihood ratio against "no fault"
    reaches the detection threshold ``h`` (otherwise "not yet": a fault that some template
@@ -63,13 +64,20 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import stats
 
-from ._validate import check_choices, check_int, check_positive, check_probability
-from .detect.sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
-from .ident.outputerror import OEModel, fit_oe
-from .ident.parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
-from .isolate.signatures import FaultFamily, SwitchedFit, fit_switched, learn_family, tangent_family
-from .loop.simulation import LoopConfig, SimRecord
-from .schemes import UNKNOWN, SchemeResult
+from .._validate import check_choices, check_int, check_positive, check_probability
+from ..detect.sequential import alarm_episodes, cusum, lorden_threshold, signature_llr, variance_llr
+from ..ident.outputerror import OEModel, fit_oe
+from ..ident.parity import DEFAULT_SIGMA_FLOOR, ControllerModel, controller_residual, fit_controller
+from ..isolate.influence_matrix import UNKNOWN
+from ..isolate.signatures import (
+    FaultFamily,
+    SwitchedFit,
+    fit_switched,
+    learn_family,
+    tangent_family,
+)
+from ..loop.simulation import LoopConfig, SimRecord
+from .base import SchemeResult
 
 __all__ = [
     "ABLATIONS",
@@ -479,7 +487,8 @@ def run_structured(
     Returns
     -------
     SchemeResult
-        Codes ``+-1`` for ``R``, ``+-2`` for ``Kp``, :data:`~fdi_repro.schemes.UNKNOWN`.
+        Codes ``+-1`` for ``R``, ``+-2`` for ``Kp``,
+        :data:`~fdi_repro.isolate.influence_matrix.UNKNOWN`.
     """
     arm = _check_run(record, model)
     N, K = record.y.shape

@@ -9,8 +9,8 @@ stayed at or below ``fraction`` of the detection limit for ``window`` consecutiv
 at ``latest`` if that never happens (a fault present from the start must still be caught).
 
 :func:`run_paper_settled` is the paper's scheme with this arming, everything else unchanged:
-one call of the on-line loop :func:`fdi_repro.diagnosis.online_arx` with one arming sample per
-run.
+one call of the on-line loop :func:`fdi_repro.schemes.paper.online.online_arx` with one arming
+sample per run.
 """
 
 from __future__ import annotations
@@ -20,11 +20,13 @@ import time
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_finite_array, check_int, check_positive
-from .diagnosis import DiagnosisConfig, NominalModel, isolation_signals, online_arx
-from .isolate.influence_matrix import InfluenceMatrix
-from .loop.simulation import SimRecord
-from .schemes import SchemeResult
+from .._validate import as_finite_array, check_int, check_positive
+from ..isolate.influence_matrix import InfluenceMatrix
+from ..loop.simulation import SimRecord
+from .base import SchemeResult
+from .paper.config import DiagnosisConfig
+from .paper.nominal import NominalModel
+from .paper.online import isolation_signals, online_arx
 
 __all__ = ["settled_arm", "run_paper_settled"]
 

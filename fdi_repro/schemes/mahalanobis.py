@@ -12,12 +12,14 @@ import time
 
 import numpy as np
 
-from ._validate import check_positive
-from .diagnosis import DiagnosisConfig, NominalModel, diagnose
-from .isolate.influence_matrix import InfluenceMatrix
-from .isolate.mahalanobis import GaussianTemplates, mahalanobis_isolation
-from .loop.simulation import SimRecord
-from .schemes import SchemeResult
+from .._validate import check_positive
+from ..isolate.influence_matrix import InfluenceMatrix
+from ..isolate.mahalanobis import GaussianTemplates, mahalanobis_isolation
+from ..loop.simulation import SimRecord
+from .base import SchemeResult
+from .paper.config import DiagnosisConfig
+from .paper.diagnosis import diagnose
+from .paper.nominal import NominalModel
 
 __all__ = ["fit_gaussian_templates", "run_paper_mahalanobis"]
 

@@ -30,9 +30,9 @@ variant                  what changes with respect to the paper's scheme
 ``signal-pca``           the "traditional" PCA the paper contrasts itself with: PCA on lagged
                          ``[r, y, u]`` vectors, T² of their window mean; detection only
 ``settled-arming``       the paper's scheme with each run's detector armed when its own
-                         estimator has settled (:mod:`fdi_repro.arming`)
+                         estimator has settled (:mod:`fdi_repro.schemes.settled`)
 ``structured``           the diagnosis that isolates on this benchmark
-                         (:mod:`fdi_repro.structured`): output-error and controller-parity
+                         (:mod:`fdi_repro.schemes.structured`): output-error and controller-parity
                          residuals, CUSUM detection, learned R signatures, "unknown"
 =======================  ===============================================================
 """
@@ -43,8 +43,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal, get_args
 
-from ._validate import check_choices
-from .diagnosis import THRESHOLDS, ThresholdMode
+from .._validate import check_choices
+from .paper.config import THRESHOLDS, ThresholdMode
 
 __all__ = [
     "Variant",
@@ -88,7 +88,7 @@ class Variant:
         model); no estimator: PCA on the loop signals (detection only); or the structured
         scheme (its own residuals, detection and isolation; ``influence`` is then None).
     threshold : str
-        T² limit mode (:data:`fdi_repro.diagnosis.THRESHOLDS`) of the VFF loop.
+        T² limit mode (:data:`fdi_repro.schemes.paper.config.THRESHOLDS`) of the VFF loop.
     q : bool
         Alarm also when the Q statistic of the window centroid exceeds its limit.
     feedback : bool
@@ -100,7 +100,7 @@ class Variant:
         Isolation rule (they decide alike; kept for the record of which the paper proposes).
     arming : {"fixed", "settled"}
         Arm the VFF detector at the end of start-up (the paper) or, per run, once its
-        estimator has settled (:func:`fdi_repro.arming.settled_arm`).
+        estimator has settled (:func:`fdi_repro.schemes.settled.settled_arm`).
     """
 
     name: str

@@ -16,13 +16,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._engine import window as _window
-from ._validate import check_int
-from .detect.limits import t2_limit_window
-from .detect.pca import PCAModel, fit_pca
-from .detect.window import alarm_sequence
-from .diagnosis import DiagnosisConfig
-from .loop.simulation import SimRecord
+from .._engine import window as _window
+from .._validate import check_int
+from ..detect.limits import t2_limit_window
+from ..detect.pca import PCAModel, fit_pca
+from ..detect.window import alarm_sequence
+from ..loop.simulation import SimRecord
+from .paper.config import DiagnosisConfig
 
 __all__ = ["SignalPCADetector", "signal_pca_detector", "lagged_signals"]
 
