@@ -31,11 +31,11 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from fdi_repro.experiments import experiment_config, setup
 from fdi_repro.ident.arx import ARXOrder, regressor_matrix
 from fdi_repro.ident.rls import ForgettingSchedule, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.schemes.paper.diagnosis import diagnose
+from fdi_repro.studies.experiments import experiment_config, setup
 
 ORDER = ARXOrder()
 ROOT = Path(__file__).resolve().parents[1]
@@ -76,7 +76,7 @@ def filterpy_rate(n_samples: int = 3600) -> float:
 FIRST_CALL = """
 import time
 t0 = time.perf_counter()
-from fdi_repro.experiments import setup, run_experiments
+from fdi_repro.studies.experiments import setup, run_experiments
 t1 = time.perf_counter()
 s = setup()
 run_experiments(["F1a"], [7], s)

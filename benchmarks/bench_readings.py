@@ -20,9 +20,9 @@ import platform
 import time
 from pathlib import Path
 
-from fdi_repro.readingrunner import Runner
-from fdi_repro.readings import Reading
-from fdi_repro.readingsearch import search
+from fdi_repro.studies.readingrunner import Runner
+from fdi_repro.studies.readings import Reading
+from fdi_repro.studies.readingsearch import search
 
 TARGETS = {"full_search_s": 600.0, "chapter_design_s": 60.0}
 

@@ -18,12 +18,12 @@ from __future__ import annotations
 import argparse
 import time
 
-from fdi_repro.experiments import setup
 from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.montecarlo import parse_scenario, run_seed
 from fdi_repro.schemes.paper.diagnosis import run_paper
 from fdi_repro.schemes.structured import fit_structured, run_structured
+from fdi_repro.studies.experiments import setup
+from fdi_repro.studies.montecarlo import parse_scenario, run_seed
 
 
 def main(argv=None):

@@ -2,7 +2,7 @@
 structured scheme is to its assumptions.
 
 0. **Noise model**: the plant-side ARX one-step residual against the OE simulation residual.
-1. **Information in r and y** (``fdi_repro.information.separability_rate``): the Kullback–
+1. **Information in r and y** (``fdi_repro.studies.information.separability_rate``): the Kullback–
    Leibler rate, per sample, between an R fault and the closest Kp fault for an observer of
    the reference and the output only (the paper's estimator), in steady state after the fault,
    and the time an optimal sequential test would need to gather 10 nats (error odds e^-10).
@@ -32,15 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
-from fdi_repro.evaluation import evaluate_scenario
-from fdi_repro.experiments import DEFAULT_SEED, FAULT_TIME
 from fdi_repro.ident.arx import fit_arx
 from fdi_repro.ident.outputerror import PLANT_ORDER
-from fdi_repro.information import separability_rate
 from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.montecarlo import parse_scenario, run_seed
 from fdi_repro.schemes.structured import StructuredConfig, fit_structured, run_structured
+from fdi_repro.studies.evaluation import evaluate_scenario
+from fdi_repro.studies.experiments import DEFAULT_SEED, FAULT_TIME
+from fdi_repro.studies.information import separability_rate
+from fdi_repro.studies.montecarlo import parse_scenario, run_seed
 
 
 def _sibling(name: str):

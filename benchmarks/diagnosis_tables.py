@@ -1,10 +1,10 @@
 """Issue 10: the paper's scheme, the structured scheme and their ablations on the same seeds.
 
-Every scenario of the Monte Carlo (``fdi_repro.montecarlo.DEFAULT_SCENARIOS``: no fault, R and
-Kp at x0.5 ... x1.5, J x1.5, sensor gain x0.9) is simulated ``--runs`` times with the seeds of
+Every scenario of the Monte Carlo (``fdi_repro.studies.montecarlo.DEFAULT_SCENARIOS``: no fault, R
+and Kp at x0.5 ... x1.5, J x1.5, sensor gain x0.9) is simulated ``--runs`` times with the seeds of
 ``fdi-repro montecarlo`` (run ``i`` uses ``run_seed(seed, i)``, common random numbers), and
 every selected variant diagnoses the very same records.  The measures are those of the issue's
-targets table (``fdi_repro.evaluation``), each fraction with its 95 % Wilson interval.
+targets table (``fdi_repro.studies.evaluation``), each fraction with its 95 % Wilson interval.
 
 Writes ``<out>/tables.json`` (every number) and ``<out>/tables.md`` (the targets table, the
 per-scenario tables and the ablation), and prints the markdown.
@@ -28,12 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from fdi_repro.evaluation import evaluate_scenario
-from fdi_repro.experiments import DEFAULT_SEED, FAULT_TIME, setup
 from fdi_repro.isolate.influence_matrix import InfluenceMatrix
 from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.montecarlo import DEFAULT_SCENARIOS, run_seed
 from fdi_repro.schemes.mahalanobis import run_paper_mahalanobis
 from fdi_repro.schemes.paper.diagnosis import run_paper
 from fdi_repro.schemes.settled import run_paper_settled
@@ -43,6 +40,9 @@ from fdi_repro.schemes.structured import (
     fit_structured,
     run_structured,
 )
+from fdi_repro.studies.evaluation import evaluate_scenario
+from fdi_repro.studies.experiments import DEFAULT_SEED, FAULT_TIME, setup
+from fdi_repro.studies.montecarlo import DEFAULT_SCENARIOS, run_seed
 
 VARIANTS = {
     "paper": "the paper's scheme (VFF-RLS, window PCA T2, minimum angle)",

@@ -8,7 +8,7 @@ runs the paper's experiments with the embedded defaults and writes ``results.jso
 evaluation of the "Beyond the paper" chapter.
 
 ``fdi-repro readings --seeds N --out DIR [--axes AXIS[=V1,V2] ...] [--resume]`` searches the
-readings of the paper (:mod:`fdi_repro.readings`) and writes ``readings.csv``,
+readings of the paper (:mod:`fdi_repro.studies.readings`) and writes ``readings.csv``,
 ``readings.json``, ``heatmap.png`` and ``marginals.png`` into ``DIR``.
 
 Bad arguments exit with status 2 and a one-line message (no traceback).
@@ -41,9 +41,9 @@ def _say(msg: str) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from .experiments import DEFAULT_SEED
     from .isolate.influence import INFLUENCE_READINGS
     from .schemes.paper.config import THRESHOLDS
+    from .studies.experiments import DEFAULT_SEED
 
     p = _OneLineParser(prog="fdi-repro", description=__doc__.split("\n\n")[0])
     sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)
@@ -155,10 +155,10 @@ def _readings(args: argparse.Namespace) -> int:
     import json
 
     from ._validate import check_int
-    from .outputs import write_json
-    from .readings import AXES, check_axes
-    from .readingsearch import search
     from .readingsplots import write_outputs
+    from .studies.outputs import write_json
+    from .studies.readings import AXES, check_axes
+    from .studies.readingsearch import search
 
     n = check_int(args.seeds, "--seeds", minimum=1)
     mf = check_int(args.max_factorial, "--max-factorial", minimum=1)
@@ -221,8 +221,8 @@ def _readings(args: argparse.Namespace) -> int:
 
 def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``fdi-repro montecarlo``."""
-    from .experiments import DEFAULT_SEED
     from .schemes.variants import VARIANTS
+    from .studies.experiments import DEFAULT_SEED
 
     parser.add_argument("--runs", type=int, default=1000, help="runs per scenario (default 1000)")
     parser.add_argument(
@@ -286,9 +286,9 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from ._validate import check_int, check_positive
     from .loop.scenarios import DEFAULT_SCENARIOS, check_scenarios
     from .mcplots import write_outputs
-    from .mcsummary import headline
-    from .montecarlo import build_plan, run_montecarlo
     from .schemes.variants import DEFAULT_VARIANTS, check_variants
+    from .studies.montecarlo import build_plan, run_montecarlo
+    from .studies.summary import headline
 
     runs = check_int(args.runs, "--runs", minimum=1)
     workers = check_int(args.workers, "--workers", minimum=1)
@@ -318,9 +318,9 @@ def _reproduce(args: argparse.Namespace) -> int:
     from . import figures
     from .loop.scenarios import fault_label
     from .loop.simulation import LoopConfig
-    from .outputs import write_text
-    from .results import comparison_markdown, dumps, reproduce
     from .schemes.paper.config import DiagnosisConfig
+    from .studies.outputs import write_text
+    from .studies.results import comparison_markdown, dumps, reproduce
 
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
@@ -358,12 +358,12 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _reproduce_structured(args: argparse.Namespace, loop) -> int:
     """``reproduce --scheme structured``: the paper's two faults diagnosed by the structured
     scheme, beside the paper's reported numbers."""
-    from .experiments import PAPER, experiment_config
     from .loop.simulation import simulate
-    from .metrics import run_metrics
-    from .outputs import write_json, write_text
     from .schemefigures import fig_structured
     from .schemes.structured import fit_structured, run_structured, structured_signals
+    from .studies.experiments import PAPER, experiment_config
+    from .studies.metrics import run_metrics
+    from .studies.outputs import write_json, write_text
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

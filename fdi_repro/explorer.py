@@ -25,11 +25,19 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from ._validate import check_choices, check_int, check_positive
-from .experiments import DEFAULT_SEED, FAULT_TIME, RunSummary, Setup, run_configs, setup, summarize
 from .figures import fig_signals
 from .loop.simulation import FAULT_PARAMETERS, LoopConfig
 from .schemes.paper.config import THRESHOLDS, DiagnosisConfig, ThresholdMode
 from .schemes.paper.diagnosis import DiagnosisResult
+from .studies.experiments import (
+    DEFAULT_SEED,
+    FAULT_TIME,
+    RunSummary,
+    Setup,
+    run_configs,
+    setup,
+    summarize,
+)
 
 __all__ = [
     "VERDICTS",
@@ -90,7 +98,7 @@ class Verdict:
 def verdict(
     summary: RunSummary, parameter: str | None, factor: float, influence: tuple[str, ...]
 ) -> Verdict:
-    """The verdict on one run from its summary (:func:`~fdi_repro.experiments.summarize`).
+    """The verdict on one run from its summary (:func:`~fdi_repro.studies.experiments.summarize`).
 
     The rules, in order:
 

@@ -4,8 +4,8 @@ A single run is one draw of the dither and the sensor noise; the book's robustne
 show, for many seeds, the distribution of each number the paper reports (a detection delay, a
 final angle, a fault magnitude) as an empirical cumulative distribution function (ECDF), with
 the paper's value and, where known, the true value as vertical lines.  The figure is drawn from
-arrays of per-run values (e.g. the columns of :func:`fdi_repro.metrics.run_metrics`); it never
-runs a simulation.  Re-exported by :mod:`fdi_repro.figures`.
+arrays of per-run values (e.g. the columns of :func:`fdi_repro.studies.metrics.run_metrics`); it
+never runs a simulation.  Re-exported by :mod:`fdi_repro.figures`.
 """
 
 from __future__ import annotations

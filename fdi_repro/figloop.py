@@ -8,7 +8,7 @@ fig_loop_delay         not in the paper: relay tuning and stability versus loop 
 =====================  =====================================================================
 
 Neither needs a diagnosis: the block diagram is drawn from nothing, the loop-delay figure from
-the rows of :func:`fdi_repro.loopdelay.delay_study`.  Both are re-exported by
+the rows of :func:`fdi_repro.studies.loopdelay.delay_study`.  Both are re-exported by
 :mod:`fdi_repro.figures`.
 """
 
@@ -87,7 +87,7 @@ def fig1_block_diagram(path: str | PathLike | None = None) -> Figure:
     A/D -> ``y(k)``; the reference ``r(k)`` plus dither enters the computer; the disturbance
     ``w(t)`` enters the plant and the noise ``v(t)`` the sensor; ``u_r(t)`` and ``y_r(t)`` are
     the analog signals.  The dashed ``z^-d`` block is not in the paper: it is the loop delay
-    ``d`` of :mod:`fdi_repro.loopdelay` (the loop-delay section of the closed-loop chapter).
+    ``d`` of :mod:`fdi_repro.studies.loopdelay` (the loop-delay section of the closed-loop chapter).
 
     Parameters
     ----------
@@ -235,7 +235,7 @@ def fig_loop_delay(
     """Relay tuning and closed-loop stability versus the loop delay ``d`` (not in the paper).
 
     Three panels versus ``d`` [samples], from the rows of
-    :func:`fdi_repro.loopdelay.delay_study`: the relay-tuned ``Kp`` by both PI rules of
+    :func:`fdi_repro.studies.loopdelay.delay_study`: the relay-tuned ``Kp`` by both PI rules of
     :data:`fdi_repro.loop.tuning.ZN_RULES` (the modified Ziegler–Nichols rule 0.4 Ku / 0.8 Tu, as
     the paper's ref. [1] presents it, and the original Ziegler–Nichols rule 0.45 Ku / Tu / 1.2)
     with the paper's 1.69; ``Ti`` by both rules with the paper's 6.42 s; the spectral radius of
@@ -259,7 +259,7 @@ def fig_loop_delay(
     """
     rows = list(rows)
     if not rows:
-        raise ValueError("rows must not be empty (see fdi_repro.loopdelay.delay_study)")
+        raise ValueError("rows must not be empty (see fdi_repro.studies.loopdelay.delay_study)")
     for r in rows:
         missing = [f for f in _DELAY_FIELDS if not hasattr(r, f)]
         if missing:

@@ -1,11 +1,12 @@
 """The paper's figures 1–5 (and the loop-delay study) drawn from result records, matplotlib only.
 
 Every function takes a result record -- a :class:`fdi_repro.schemes.paper.diagnosis.DiagnosisResult`
-or the rows of :func:`fdi_repro.loopdelay.delay_study` -- and **never re-runs an algorithm**; it
-returns the :class:`matplotlib.figure.Figure` without showing or saving it (use :func:`save`, or
-pass ``path=``).  Figures are built with the object-oriented API (:class:`matplotlib.figure.Figure`,
-no pyplot state), so they display inline in a notebook when they are the value of a cell and
-never touch the pyplot figure manager of a script; the CLI saves them as PNG with any backend.
+or the rows of :func:`fdi_repro.studies.loopdelay.delay_study` -- and **never re-runs an
+algorithm**; it returns the :class:`matplotlib.figure.Figure` without showing or saving it (use
+:func:`save`, or pass ``path=``).  Figures are built with the object-oriented API
+(:class:`matplotlib.figure.Figure`, no pyplot state), so they display inline in a notebook when they
+are the value of a cell and never touch the pyplot figure manager of a script; the CLI saves them as
+PNG with any backend.
 
 The key numbers drawn on each figure are attached as ``fig.fdi_data``, a plain ``dict``
 (documented per function), so notebooks and tests can read them without digging into artists.

@@ -1,4 +1,5 @@
-"""Figures of a readings search (:mod:`fdi_repro.readings`), and the command's output directory.
+"""Figures of a readings search (:mod:`fdi_repro.studies.readings`), and the command's output
+directory.
 
 * :func:`plot_heatmap`: the fraction of seeds on which each claim holds, for the best readings;
 * :func:`plot_marginals`: the marginal effect of each axis value on each claim.
@@ -11,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .outputs import atomic_write, write_json
-from .readings import AXES, CLAIM_IDS, HOLD, PAPER_CLAIMS, default_reading
-from .readingsearch import SearchResult, marginal_effects, search_csv_rows, search_json
+from .studies.outputs import atomic_write, write_json
+from .studies.readings import AXES, CLAIM_IDS, HOLD, PAPER_CLAIMS, default_reading
+from .studies.readingsearch import SearchResult, marginal_effects, search_csv_rows, search_json
 
 __all__ = ["plot_heatmap", "plot_marginals", "marginal_table", "write_outputs"]
 

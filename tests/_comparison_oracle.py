@@ -1,8 +1,8 @@
 """Test oracle: the status each comparison row should have, recomputed from ``results.json``.
 
 Written from the rules as the rows' reasons state them (and, for the two rows whose reason states
-no rule, from the rule documented in :mod:`fdi_repro.results`), using only the raw numbers of
-``results.json`` and scipy, never the package's rule code.  A row this oracle does not know
+no rule, from the rule documented in :mod:`fdi_repro.studies.results`), using only the raw numbers
+of ``results.json`` and scipy, never the package's rule code.  A row this oracle does not know
 fails the test, so a new row needs its rule here too.
 
 Each rule is applied to every seed of ``results.json``'s ``evidence`` (the per-seed run

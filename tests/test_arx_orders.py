@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from _comparison_oracle import expected_status
 
-from fdi_repro.experiments import DEFAULT_SEED, run_experiments, setup, summarize
 from fdi_repro.ident.arx import ARXOrder
 from fdi_repro.isolate.influence import influence_study
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.results import STATUSES, comparison, reproduce, to_json_dict
 from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.studies.experiments import DEFAULT_SEED, run_experiments, setup, summarize
+from fdi_repro.studies.results import STATUSES, comparison, reproduce, to_json_dict
 
 ORDERS = [ARXOrder(2, 2, 6), ARXOrder(3, 2, 6), ARXOrder(4, 3, 6), ARXOrder(3, 2, 5)]
 

@@ -8,7 +8,7 @@ import pytest
 from _comparison_oracle import expected_status
 
 from fdi_repro.cli import main
-from fdi_repro.results import STATUSES
+from fdi_repro.studies.results import STATUSES
 
 KEYS = {
     "detection_delay_s",

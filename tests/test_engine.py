@@ -14,7 +14,6 @@ import numba
 import numpy as np
 import pytest
 
-from fdi_repro import experiments as ex
 from fdi_repro.detect.window import WindowDetector, alarm_sequence, centroid_statistic
 from fdi_repro.ident.arx import regressor_matrix
 from fdi_repro.ident.rls import ForgettingSchedule, RecursiveLeastSquares, rls
@@ -22,12 +21,13 @@ from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.schemes.paper.config import DiagnosisConfig
 from fdi_repro.schemes.paper.diagnosis import diagnose
 from fdi_repro.schemes.paper.online import online_arx
+from fdi_repro.studies import experiments as ex
 
 DATA = Path(__file__).parent / "data" / "reference_numpy_engine.npz"
 
 
 #: The reference engine isolated while the alarm was on: the default until the readings search
-#: made it "latched" (fdi_repro.readings).
+#: made it "latched" (fdi_repro.studies.readings).
 ALARM = DiagnosisConfig(isolate="alarm")
 
 
@@ -66,7 +66,7 @@ def test_paper_runs_equal_the_numpy_engine(s, ref):
 def test_monte_carlo_table_equals_the_numpy_engine(ref):
     """The per-run table of every variant whose definition did not change since the numpy
     engine (t2+q and signal-pca now use limits of their own statistic, limit-window is new)."""
-    from fdi_repro import montecarlo as mc
+    from fdi_repro.studies import montecarlo as mc
 
     same = (
         "paper",
@@ -412,8 +412,8 @@ import pkgutil
 
 import numba
 from fdi_repro import _engine
-from fdi_repro.experiments import run_experiments, setup
-from fdi_repro.results import reproduce
+from fdi_repro.studies.experiments import run_experiments, setup
+from fdi_repro.studies.results import reproduce
 
 s = setup()
 run_experiments(["F1a", "F1b"], [7, 7], s)

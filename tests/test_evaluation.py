@@ -1,4 +1,4 @@
-"""Tests for fdi_repro.evaluation and the interval helpers of fdi_repro.metrics."""
+"""Tests for fdi_repro.studies.evaluation and the interval helpers of fdi_repro.studies.metrics."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from fdi_repro.evaluation import evaluate_scenario, fraction
 from fdi_repro.isolate.influence_matrix import UNKNOWN
-from fdi_repro.metrics import poisson_rate_interval, wilson_interval
 from fdi_repro.schemes.base import SchemeResult
+from fdi_repro.studies.evaluation import evaluate_scenario, fraction
+from fdi_repro.studies.metrics import poisson_rate_interval, wilson_interval
 
 K, KF, ARM, TS = 100, 60, 10, 1.0
 
@@ -102,7 +102,7 @@ def test_nominal_scenario_measures():
 def test_labels_read_at_the_horizon():
     """At a horizon after the detection: "not yet" (alarm on, no decision), a template, "none"
     (alarm off), "unknown"; and the held isolation and named-template columns."""
-    from fdi_repro.metrics import run_metrics
+    from fdi_repro.studies.metrics import run_metrics
 
     K, kf, Ts = 12, 2, 1.0
     onset = np.zeros((5, K), bool)
@@ -148,7 +148,7 @@ def test_evaluate_bad_input():
 
 
 def test_code_labels_with_an_unknown_code():
-    from fdi_repro.metrics import code_labels
+    from fdi_repro.studies.metrics import code_labels
 
     out = code_labels(np.array([1, -2, 0, UNKNOWN]), ("R", "Kp"), unknown_code=UNKNOWN)
     assert out.tolist() == ["R+", "Kp-", "none", "unknown"]

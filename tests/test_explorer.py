@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fdi_repro.experiments import RunSummary, run_experiments, setup
 from fdi_repro.explorer import NO_FAULT, VERDICTS, SetupCache, build_panel, explore, verdict
+from fdi_repro.studies.experiments import RunSummary, run_experiments, setup
 
 
 @pytest.fixture(scope="module")

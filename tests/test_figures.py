@@ -19,8 +19,8 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.patches import Ellipse  # noqa: E402
 
 from fdi_repro import figures  # noqa: E402
-from fdi_repro.experiments import FAULT_TIME, run_experiments, setup  # noqa: E402
 from fdi_repro.isolate.influence_matrix import direct_angles  # noqa: E402
+from fdi_repro.studies.experiments import FAULT_TIME, run_experiments, setup  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -341,8 +341,8 @@ def test_path_argument_saves(res, tmp_path):
 
 
 def test_fig4_with_one_component_draws_the_threshold_interval():
-    from fdi_repro.experiments import run_experiments, setup
     from fdi_repro.schemes.paper.config import DiagnosisConfig
+    from fdi_repro.studies.experiments import run_experiments, setup
 
     s1 = setup(diagnosis=DiagnosisConfig(n_components=1))
     res1 = run_experiments(["F1b"], [7], s1)

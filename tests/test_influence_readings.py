@@ -6,7 +6,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fdi_repro.experiments import setup
 from fdi_repro.ident.arx import ARXOrder, fit_arx
 from fdi_repro.isolate.influence import (
     INFLUENCE_READINGS,
@@ -19,6 +18,7 @@ from fdi_repro.isolate.influence import (
     rls_steady_influence,
 )
 from fdi_repro.loop.simulation import LoopConfig, simulate
+from fdi_repro.studies.experiments import setup
 
 # a low operating point keeps the actuator far from its limits: the simulated loop is linear
 LINEAR = LoopConfig(reference=0.25)

@@ -1,11 +1,11 @@
-"""Tests for fdi_repro.information (what r and y alone say about R against Kp)."""
+"""Tests for fdi_repro.studies.information (what r and y alone say about R against Kp)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from fdi_repro.information import separability_rate
+from fdi_repro.studies.information import separability_rate
 
 THETA = np.array([-1.2, 0.25, 0.036, 0.023])
 

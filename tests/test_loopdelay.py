@@ -1,4 +1,4 @@
-"""The loop-delay evidence recorded in fdi_repro.loopdelay's docstring."""
+"""The loop-delay evidence recorded in fdi_repro.studies.loopdelay's docstring."""
 
 import control
 import numpy as np
@@ -7,7 +7,7 @@ import pytest
 from fdi_repro.loop.linear import closed_loop_matrix, spectral_radius, ultimate_gain
 from fdi_repro.loop.plant import motor_tf
 from fdi_repro.loop.simulation import LoopConfig
-from fdi_repro.loopdelay import delay_study
+from fdi_repro.studies.loopdelay import delay_study
 
 
 @pytest.mark.parametrize("d", [0, 1, 5])

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from scipy import optimize, stats
 
-from fdi_repro.experiments import setup
 from fdi_repro.isolate.influence_matrix import UNKNOWN
 from fdi_repro.isolate.mahalanobis import GaussianTemplates, mahalanobis_glr, mahalanobis_isolation
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.schemes.settled import run_paper_settled, settled_arm
+from fdi_repro.studies.experiments import setup
 
 OMEGA = np.array([[1.0, 0.2], [0.5, -1.0], [0.0, 0.3]])
 

@@ -1,9 +1,9 @@
-"""Tests of fdi_repro.metrics on synthetic arrays with known answers."""
+"""Tests of fdi_repro.studies.metrics on synthetic arrays with known answers."""
 
 import numpy as np
 import pytest
 
-from fdi_repro import metrics as M
+from fdi_repro.studies import metrics as M
 
 TS = 0.5
 
@@ -164,7 +164,7 @@ def test_auc_rank_equals_mann_whitney_u_of_scipy():
 def test_false_alarm_bootstrap_in_blocks_draws_the_one_shot_resamples():
     """The run-level bootstrap draws its resamples in blocks (memory); the interval is the one
     of all resamples drawn at once from the same generator."""
-    from fdi_repro.metrics import false_alarm_rate
+    from fdi_repro.studies.metrics import false_alarm_rate
 
     gen = np.random.default_rng(1)
     c = gen.poisson(0.3, 15000)

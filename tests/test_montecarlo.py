@@ -1,4 +1,4 @@
-"""Tests of the Monte Carlo evaluation (fdi_repro.montecarlo, mcsummary, mcplots, variants,
+"""Tests of the Monte Carlo evaluation (fdi_repro.studies.montecarlo, mcsummary, mcplots, variants,
 scenarios, signalpca) on a tiny Monte Carlo (4 runs x 2 scenarios, full 1200 s)."""
 
 import csv
@@ -10,19 +10,19 @@ import pytest
 from scipy import stats
 
 from fdi_repro import cli
-from fdi_repro import metrics as M
-from fdi_repro import montecarlo as mc
 from fdi_repro.detect.limits import q_limit_jackson_mudholkar
 from fdi_repro.detect.window import window_centroids
-from fdi_repro.experiments import experiment_config, run_experiments, summarize
 from fdi_repro.loop.scenarios import DEFAULT_SCENARIOS, parse_scenario, run_seed
 from fdi_repro.loop.simulation import simulate
 from fdi_repro.mcplots import write_outputs
-from fdi_repro.mcsummary import summarize_table
 from fdi_repro.schemes.paper.nominal import NominalModel
 from fdi_repro.schemes.paper.online import online_arx
 from fdi_repro.schemes.signalpca import lagged_signals
 from fdi_repro.schemes.variants import VARIANTS, Variant, check_variants
+from fdi_repro.studies import metrics as M
+from fdi_repro.studies import montecarlo as mc
+from fdi_repro.studies.experiments import experiment_config, run_experiments, summarize
+from fdi_repro.studies.summary import summarize_table
 
 SEED = 3
 N = 4
@@ -304,7 +304,7 @@ def test_outputs_and_cli(result, tmp_path, capsys):
 
 
 def test_an_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
-    import fdi_repro.mcsummary as ms
+    import fdi_repro.studies.summary as ms
 
     def boom(*a, **k):
         raise KeyboardInterrupt

@@ -5,7 +5,16 @@ import numpy as np
 import pytest
 from _latch_oracle import latch_oracle as _latch_oracle
 
-from fdi_repro.experiments import (
+from fdi_repro.ident.arx import ARXOrder, regressor_matrix
+from fdi_repro.ident.rls import ForgettingSchedule, rls
+from fdi_repro.isolate.influence import fit_theta, influence_matrix, influence_study
+from fdi_repro.isolate.influence_matrix import InfluenceMatrix
+from fdi_repro.loop.plant import motor_tf
+from fdi_repro.loop.simulation import LoopConfig, simulate
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.schemes.paper.diagnosis import diagnose
+from fdi_repro.schemes.paper.nominal import threshold, train_nominal
+from fdi_repro.studies.experiments import (
     DEFAULT_SEED,
     FAULT_TIME,
     experiment_config,
@@ -13,16 +22,7 @@ from fdi_repro.experiments import (
     setup,
     summarize,
 )
-from fdi_repro.ident.arx import ARXOrder, regressor_matrix
-from fdi_repro.ident.rls import ForgettingSchedule, rls
-from fdi_repro.isolate.influence import fit_theta, influence_matrix, influence_study
-from fdi_repro.isolate.influence_matrix import InfluenceMatrix
-from fdi_repro.loop.plant import motor_tf
-from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.results import comparison, reproduce
-from fdi_repro.schemes.paper.config import DiagnosisConfig
-from fdi_repro.schemes.paper.diagnosis import diagnose
-from fdi_repro.schemes.paper.nominal import threshold, train_nominal
+from fdi_repro.studies.results import comparison, reproduce
 
 
 @pytest.fixture(scope="module")

@@ -301,8 +301,8 @@ class FlexibleShaftMotor:
 
 
 def test_another_plant_runs_through_the_same_loop_and_diagnosis():
-    from fdi_repro.experiments import run_configs, setup
     from fdi_repro.loop.plant import Plant
+    from fdi_repro.studies.experiments import run_configs, setup
 
     plant = FlexibleShaftMotor()
     assert isinstance(plant, Plant)

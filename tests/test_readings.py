@@ -1,20 +1,20 @@
-"""The readings search (fdi_repro.readings): the axes, the claims' rules on constructed runs, the
-runner against results.reproduce run by hand, the design and its resumption."""
+"""The readings search (fdi_repro.studies.readings): the axes, the claims' rules on constructed
+runs, the runner against results.reproduce run by hand, the design and its resumption."""
 
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from fdi_repro import readingrunner as RR
-from fdi_repro import readings as RD
-from fdi_repro import readingsearch as RS
-from fdi_repro.experiments import RunSummary
 from fdi_repro.isolate.influence import INFLUENCE_READINGS
 from fdi_repro.loop.simulation import LoopConfig
-from fdi_repro.metrics import run_metrics
-from fdi_repro.results import STATUSES
 from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.studies import readingrunner as RR
+from fdi_repro.studies import readings as RD
+from fdi_repro.studies import readingsearch as RS
+from fdi_repro.studies.experiments import RunSummary
+from fdi_repro.studies.metrics import run_metrics
+from fdi_repro.studies.results import STATUSES
 
 OK, PARTLY, NOT = STATUSES
 
@@ -275,7 +275,7 @@ def test_a_reading_scored_by_the_runner_equals_it_run_by_hand(axes, with_false_a
 
 def test_offline_claims_match_the_comparison_evidence():
     # the PCA claims over training runs use the rules and runs of results.seed_evidence
-    from fdi_repro.results import reproduce
+    from fdi_repro.studies.results import reproduce
 
     reading = RD.Reading.of(startup="20")
     p = reading.parts()

@@ -1,4 +1,4 @@
-"""The status rules of the comparison table (fdi_repro.results), on constructed inputs.
+"""The status rules of the comparison table (fdi_repro.studies.results), on constructed inputs.
 
 Each rule is checked on each side of every boundary its row's reason states; the values are
 chosen by hand so that the expected status is known without running anything.
@@ -7,8 +7,8 @@ chosen by hand so that the expected status is known without running anything.
 import numpy as np
 import pytest
 
-from fdi_repro import results as R
 from fdi_repro.detect.limits import f_table_lookup
+from fdi_repro.studies import results as R
 
 OK, PARTLY, NOT = R.STATUSES
 

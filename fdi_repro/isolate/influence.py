@@ -317,7 +317,7 @@ class InfluenceSpec:
 
 
 #: The named readings of "how Omega is obtained" (the values of the readings search; the first
-#: three names are those :func:`fdi_repro.experiments.setup` has always accepted).
+#: three names are those :func:`fdi_repro.studies.experiments.setup` has always accepted).
 INFLUENCE_READINGS = {
     "central": InfluenceSpec("central"),
     "secant-1.5": InfluenceSpec("secant", factor=1.5),

@@ -2,7 +2,7 @@
 
 A :class:`Scenario` is "no fault" or ``parameter -> factor * parameter`` at the fault time (the
 paper's 840 s).  It names the experiments of the book (the paper's ``F1a`` is ``R*1.5``), of
-:func:`fdi_repro.experiments.run_experiments` and of the Monte Carlo evaluation, so one
+:func:`fdi_repro.studies.experiments.run_experiments` and of the Monte Carlo evaluation, so one
 spelling serves everywhere: ``"nominal"``, ``"R*1.5"``, ``"Kp*0.5"``... (``"R×1.5"`` accepted).
 
 Seeds: run ``i`` of every scenario uses :func:`run_seed` ``(seed, i)`` (common random numbers),

@@ -12,8 +12,8 @@ its exact zero-order-hold model, so the samples equal those of a continuous-time
 (Simulink's hybrid model in III.C) to rounding error; a parameter fault switches the continuous
 model at a sample instant and the current and speed carry over.
 
-The loop transport delay ``d`` (samples) is not in eq. (15); see :mod:`fdi_repro.loopdelay` for
-the evidence behind the default ``d = 5`` (pure delay of the closed loop r -> y of ``d + 1 = 6``
+The loop transport delay ``d`` (samples) is not in eq. (15); see :mod:`fdi_repro.studies.loopdelay`
+for the evidence behind the default ``d = 5`` (pure delay of the closed loop r -> y of ``d + 1 = 6``
 samples, the paper's ``nk = 6``).
 
 Runs are vectorised: every array carries a leading run axis ``N`` and only time is looped.  Each
@@ -134,7 +134,7 @@ class LoopConfig:
         Ka (1).
     delay : int
         Loop transport delay ``d`` [samples] between the controller output and the motor
-        voltage (see :mod:`fdi_repro.loopdelay`).
+        voltage (see :mod:`fdi_repro.studies.loopdelay`).
     faults : tuple of Fault
         Fault schedule (empty for a nominal run).
     initial : {"steady", "rest"}

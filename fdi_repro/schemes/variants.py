@@ -1,10 +1,10 @@
 """The schemes a Monte Carlo compares on the same records: a registry of variant objects.
 
 A :class:`Variant` says how a scheme differs from the paper's, field by field, so the runner
-(:mod:`fdi_repro.montecarlo`) has no per-name logic: it groups the variants that share an
+(:mod:`fdi_repro.studies.montecarlo`) has no per-name logic: it groups the variants that share an
 on-line loop, runs each loop once, and applies each variant's isolation to its loop's estimates.
 Adding a variant is adding one entry to :data:`VARIANTS` (or passing a new ``Variant`` to
-:func:`fdi_repro.montecarlo.build_plan`).
+:func:`fdi_repro.studies.montecarlo.build_plan`).
 
 =======================  ===============================================================
 variant                  what changes with respect to the paper's scheme

@@ -4,8 +4,8 @@ import time
 
 import numpy as np
 
-from fdi_repro import experiments as ex
-from fdi_repro import montecarlo as mc
+from fdi_repro.studies import experiments as ex
+from fdi_repro.studies import montecarlo as mc
 
 t = time.time()
 s = ex.setup()

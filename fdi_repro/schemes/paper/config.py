@@ -116,7 +116,7 @@ class DiagnosisConfig:
         Isolate from the first detection onset on ("The fault isolation task only performs
         after a fault is detected. Fault isolation signal becomes j when fault j is isolated",
         III.C) or only while the alarm is on (``fd``).  Default ``"latched"``, chosen by the
-        readings search (:mod:`fdi_repro.readings`): over 200 fresh seeds it makes R+ the
+        readings search (:mod:`fdi_repro.studies.readings`): over 200 fresh seeds it makes R+ the
         isolation of F1a on most samples after the detection (the paper's "indicates an
         increase in the physical parameter, R") on 93 % of them instead of 4 %, and changes
         nothing else (the detection is the same).

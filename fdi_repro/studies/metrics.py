@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import check_positive
-from .isolate.influence_matrix import UNKNOWN
-from .loop.scenarios import fault_label
+from .._validate import check_positive
+from ..isolate.influence_matrix import UNKNOWN
+from ..loop.scenarios import fault_label
 
 __all__ = [
     "first_onset_after",
@@ -715,8 +715,8 @@ def run_metrics(
 ) -> dict[str, np.ndarray]:
     """Every per-run number of a diagnosed batch (the one definition of them all).
 
-    Used by :func:`fdi_repro.experiments.summarize` (the book's single runs) and by the Monte
-    Carlo (thousands of runs), so both report the same quantities the same way.
+    Used by :func:`fdi_repro.studies.experiments.summarize` (the book's single runs) and by the
+    Monte Carlo (thousands of runs), so both report the same quantities the same way.
 
     Parameters
     ----------

@@ -2,14 +2,14 @@
 
 Design
 ------
-The full factorial of all axes (:data:`~fdi_repro.readings.AXES`) has about 10^9 readings, far
-beyond any budget.  :func:`search` therefore runs stated stages (never an arbitrary subset):
+The full factorial of all axes (:data:`~fdi_repro.studies.readings.AXES`) has about 10^9 readings,
+far beyond any budget.  :func:`search` therefore runs stated stages (never an arbitrary subset):
 
 1. **screening**: the default and every one-axis change from it;
 2. **factorial**: the full factorial over the axes whose screening effect (the largest change
    of any paper claim's fraction over the axis' values) is at least
-   :data:`~fdi_repro.readings.SCREEN_EFFECT`, the largest effects first, as many axes as keep
-   the factorial within ``max_factorial`` readings;
+   :data:`~fdi_repro.studies.readings.SCREEN_EFFECT`, the largest effects first, as many axes as
+   keep the factorial within ``max_factorial`` readings;
 3. **coordinate search**, within each class of readings (:data:`CLASSES`: all; implementable;
    literal; literal and better than the default on every claim): from the class' best reading
    so far, every one-axis change over *all* axes; move to the best improving one, until none
@@ -21,19 +21,19 @@ beyond any budget.  :func:`search` therefore runs stated stages (never an arbitr
    judged on the same seeds is biased upwards.
 
 With ``axes`` whose full factorial fits in ``max_factorial``, that factorial is run instead of
-stages 1-4.  Each reading is scored by :class:`fdi_repro.readingrunner.Runner`.
+stages 1-4.  Each reading is scored by :class:`fdi_repro.studies.readingrunner.Runner`.
 
 The default
 -----------
 The package's default should be the reading most consistent with the paper.  A reading is
 *literal* when none of its values departs from an explicit statement of the paper
-(:attr:`~fdi_repro.readings.AxisValue.contradicts`: a chord where eq. (9) defines a
+(:attr:`~fdi_repro.studies.readings.AxisValue.contradicts`: a chord where eq. (9) defines a
 derivative, a ramp where the fault "occurs at time instant 840 s"...), and it *dominates* the
 default when more paper claims hold under it and none is made worse by more than :data:`WORSE`
 (:func:`dominates`).  :meth:`SearchResult.default_candidate` is the validated dominating
 literal reading with the most claims holding, then the fewest changes (:func:`default_key`),
 among those that tune no number the paper never gives
-(:attr:`~fdi_repro.readings.AxisValue.number`: the reference level, the start-up length,
+(:attr:`~fdi_repro.studies.readings.AxisValue.number`: the reference level, the start-up length,
 ``P0``, the release and recovery times, the re-arm count, the loop delay, a central-difference
 step): choosing those numbers by the claims they make hold would be tuning a hidden constant to
 make a claim appear true.  The search still measures them.
@@ -50,7 +50,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ._validate import check_int
+from .._validate import check_int
 from .readingrunner import Runner
 from .readings import (
     AXES,
@@ -166,7 +166,7 @@ def dominates(result: ReadingResult, reference: ReadingResult) -> bool:
 #: default's result).  Every reading; the implementable ones (the isolation is not told the
 #: fault's size); the literal ones (no value departs from an explicit statement of the paper);
 #: the candidates for the default: literal readings that tune no number the paper does not give
-#: (:attr:`~fdi_repro.readings.Reading.tuned`) and dominate the default (:func:`dominates`).
+#: (:attr:`~fdi_repro.studies.readings.Reading.tuned`) and dominate the default (:func:`dominates`).
 CLASSES: Mapping[str, tuple] = MappingProxyType(
     {
         "any": (lambda r: True, lambda res, ref: True),
@@ -231,7 +231,7 @@ class SearchResult:
 
     def ranked(self, cls: str = "any") -> list[ReadingResult]:
         """Readings of class ``cls`` (:data:`CLASSES`) best first
-        (:func:`~fdi_repro.readings.score`), each once."""
+        (:func:`~fdi_repro.studies.readings.score`), each once."""
         ref = self.reference
         seen = {r.reading.key: r for r in self.results if _in_class(cls, r, ref)}
         return sorted(seen.values(), key=score, reverse=True)

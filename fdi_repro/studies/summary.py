@@ -121,7 +121,7 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``config``, ``setup`` (:meth:`fdi_repro.montecarlo.MonteCarloPlan.describe`),
+        ``config``, ``setup`` (:meth:`fdi_repro.studies.montecarlo.MonteCarloPlan.describe`),
         ``checks``, ``variants`` (``variant -> {"false_alarms", "scenarios", "confusion"}``)
         and ``roc``; JSON types only.
     """

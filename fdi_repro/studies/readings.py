@@ -9,16 +9,16 @@ nothing but a configuration of the existing objects —
 :class:`~fdi_repro.ident.rls.ForgettingSchedule`), an
 :class:`~fdi_repro.isolate.influence.InfluenceSpec`, the ``theta_nom`` choice and the faults' ramp —
 built by :meth:`Reading.parts`, so that the same reading can be run by hand through
-:func:`fdi_repro.results.reproduce` (:meth:`Reading.reproduce`).
-:class:`fdi_repro.readingrunner.Runner` evaluates readings over many seeds and
-:func:`fdi_repro.readingsearch.search` runs the stated design over the space.
+:func:`fdi_repro.studies.results.reproduce` (:meth:`Reading.reproduce`).
+:class:`fdi_repro.studies.readingrunner.Runner` evaluates readings over many seeds and
+:func:`fdi_repro.studies.readingsearch.search` runs the stated design over the space.
 
 Scoring
 -------
 Every reading is run on F1a and F1b with the same ``seeds`` (at least 50 in the full search).
 Each :data:`CLAIMS` entry is a statement of the paper judged on each seed; a claim's score is
 the fraction of seeds on which it holds, with its Wilson interval.  For the rows of the
-comparison table "holds" means that the row's rule (:mod:`fdi_repro.results`, the very
+comparison table "holds" means that the row's rule (:mod:`fdi_repro.studies.results`, the very
 functions that decide the table's statuses) says "reproduced"; the other claims (first correct
 isolation within 1 s, the sign of the isolation, no false alarm, F1b detected before F1a) have
 their rule stated in :data:`CLAIMS`.  A claim *holds under a reading* when its fraction is at
@@ -42,19 +42,16 @@ from typing import Any
 
 import numpy as np
 
-from .detect.limits import t2_limit_paper
-from .experiments import (
-    FAULT_TIME,
-    RunSummary,
-)
-from .ident.rls import ForgettingSchedule
-from .isolate.influence import INFLUENCE_READINGS, InfluenceSpec
-from .loop.controller import PIController
-from .loop.scenarios import fault_label
-from .loop.simulation import LoopConfig
+from ..detect.limits import t2_limit_paper
+from ..ident.rls import ForgettingSchedule
+from ..isolate.influence import INFLUENCE_READINGS, InfluenceSpec
+from ..loop.controller import PIController
+from ..loop.scenarios import fault_label
+from ..loop.simulation import LoopConfig
+from ..schemes.paper.config import DiagnosisConfig
+from .experiments import FAULT_TIME, RunSummary
 from .metrics import wilson_interval
 from .results import ROW_KEYS, STATUSES, fault_statuses
-from .schemes.paper.config import DiagnosisConfig
 
 __all__ = [
     "AxisValue",
@@ -562,8 +559,8 @@ class Reading:
 
     def reproduce(self, seed: int, fault: str):
         """This reading's F1a and F1b with ``seed`` run by hand through
-        :func:`fdi_repro.results.reproduce` (the example seed alone); ``fault`` ("F1a"/"F1b")
-        resolves an oracle influence reading to that experiment's fault size."""
+        :func:`fdi_repro.studies.results.reproduce` (the example seed alone); ``fault``
+        ("F1a"/"F1b") resolves an oracle influence reading to that experiment's fault size."""
         from .results import reproduce
 
         p = self.parts()
@@ -754,7 +751,7 @@ def run_claims(f1a: RunSummary, f1b: RunSummary, majority: tuple[str, str]) -> d
     """Whether each on-line claim holds on one seed (its F1a and F1b runs).
 
     ``majority`` are the most frequent isolation labels after the detection of the two runs
-    (``label_majority`` of :func:`fdi_repro.metrics.run_metrics`).
+    (``label_majority`` of :func:`fdi_repro.studies.metrics.run_metrics`).
     """
     st = fault_statuses("F1a", f1a) | fault_statuses("F1b", f1b)
     out = {k: st[k] == STATUSES[0] for k in _ONLINE_ROWS}

@@ -15,8 +15,8 @@ row's rule (the pure functions below) is therefore applied to every seed of
 seeds: **reproduced** if the rule gives "reproduced" on at least 80 % of them, **partly** if it
 gives at least "partly" on at least half, else **not reproduced**.  Rows that do not depend on
 the noise (the F table, the sample count, the relay tuning, the linear loop's stability) have
-one outcome.  Seed 7 (:data:`fdi_repro.experiments.DEFAULT_SEED`) stays the example run whose
-numbers the rows show.
+one outcome.  Seed 7 (:data:`fdi_repro.studies.experiments.DEFAULT_SEED`) stays the example run
+whose numbers the rows show.
 """
 
 from __future__ import annotations
@@ -27,7 +27,14 @@ from typing import Any
 
 import numpy as np
 
-from .detect.limits import f_table_lookup, t2_factor
+from ..detect.limits import f_table_lookup, t2_factor
+from ..isolate.influence import InfluenceSpec
+from ..loop.linear import spectral_radius, ultimate_gain
+from ..loop.scenarios import fault_label
+from ..loop.simulation import LoopConfig, simulate
+from ..loop.tuning import relay_autotune
+from ..schemes.paper.config import DiagnosisConfig
+from ..schemes.paper.diagnosis import DiagnosisResult
 from .experiments import (
     DEFAULT_SEED,
     FAULT_TIME,
@@ -39,15 +46,8 @@ from .experiments import (
     setup,
     summarize,
 )
-from .isolate.influence import InfluenceSpec
-from .loop.linear import spectral_radius, ultimate_gain
-from .loop.scenarios import fault_label
-from .loop.simulation import LoopConfig, simulate
-from .loop.tuning import relay_autotune
 from .metrics import fraction_summary
 from .outputs import to_jsonable
-from .schemes.paper.config import DiagnosisConfig
-from .schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = [
     "Reproduction",
@@ -447,7 +447,7 @@ def reproduce(
     seed : int
         The example run (its numbers are shown in the comparison rows).
     loop, diagnosis, influence, theta_nom
-        The reading (see :func:`fdi_repro.experiments.setup`).
+        The reading (see :func:`fdi_repro.studies.experiments.setup`).
     ramp : float
         The faults as linear drifts of this many seconds (0: abrupt, the paper's).
     seeds : sequence of int

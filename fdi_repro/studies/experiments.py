@@ -18,21 +18,21 @@ from typing import Any
 
 import numpy as np
 
-from ._validate import check_positive
-from .isolate.influence import (
+from .._validate import check_positive
+from ..isolate.influence import (
     InfluenceSpec,
     InfluenceStudy,
     influence_for,
     influence_spec,
     influence_study,
 )
-from .isolate.influence_matrix import InfluenceMatrix
-from .loop.scenarios import FAULT_TIME, Scenario
-from .loop.simulation import LoopConfig, simulate
+from ..isolate.influence_matrix import InfluenceMatrix
+from ..loop.scenarios import FAULT_TIME, Scenario
+from ..loop.simulation import LoopConfig, simulate
+from ..schemes.paper.config import DiagnosisConfig
+from ..schemes.paper.diagnosis import DiagnosisResult, diagnose
+from ..schemes.paper.nominal import NominalModel, train_nominal
 from .metrics import run_metrics
-from .schemes.paper.config import DiagnosisConfig
-from .schemes.paper.diagnosis import DiagnosisResult, diagnose
-from .schemes.paper.nominal import NominalModel, train_nominal
 
 __all__ = [
     "FAULT_TIME",
@@ -161,7 +161,7 @@ class RunSummary:
 
 
 def summaries_from_metrics(metrics: dict, names: Sequence[str]) -> list[RunSummary]:
-    """One :class:`RunSummary` per run of a :func:`fdi_repro.metrics.run_metrics` table
+    """One :class:`RunSummary` per run of a :func:`fdi_repro.studies.metrics.run_metrics` table
     (computed with ``fi``, ``fm_tail`` and ``an_tail``), in run order."""
     names = tuple(names)
     m = metrics
@@ -195,8 +195,8 @@ def summaries_from_metrics(metrics: dict, names: Sequence[str]) -> list[RunSumma
 def summarize(result: DiagnosisResult, run: int = 0, tail: float = 30.0) -> RunSummary:
     """Summarise run ``run`` of a diagnosis result (see :class:`RunSummary`).
 
-    The numbers are those of :func:`fdi_repro.metrics.run_metrics`, the definitions the Monte
-    Carlo uses too (:func:`summaries_from_metrics`).
+    The numbers are those of :func:`fdi_repro.studies.metrics.run_metrics`, the definitions the
+    Monte Carlo uses too (:func:`summaries_from_metrics`).
     """
     rec = result.record
     cfg = rec.configs[run]
@@ -334,7 +334,7 @@ def setup(
     if spec.depends_on_fault:
         raise ValueError(
             f"influence {spec.label!r} depends on the fault's size: give the "
-            "factor (e.g. 'secant-1.5') or use fdi_repro.readings"
+            "factor (e.g. 'secant-1.5') or use fdi_repro.studies.readings"
         )
     nom_loop = loop.nominal()
     # the influence vectors must live in the parameter space of the on-line model

@@ -2,7 +2,7 @@
 
 One function, :func:`evaluate_scenario`, turns the per-sample output of any scheme on the
 ``N`` runs of one scenario into the numbers of the targets table, each fraction with its 95 %
-Wilson interval (:func:`fdi_repro.metrics.wilson_interval`) and its number of runs:
+Wilson interval (:func:`fdi_repro.studies.metrics.wilson_interval`) and its number of runs:
 
 * fault-free runs: false alarms per hour (exact Poisson interval) and the fraction of runs with
   at least one (alarm onsets from the arming time to the end);
@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from .._validate import check_positive
+from ..schemes.base import SchemeResult
 from . import metrics as M
-from ._validate import check_positive
-from .schemes.base import SchemeResult
 
 __all__ = ["TARGETS", "evaluate_scenario", "fraction"]
 
@@ -66,7 +66,7 @@ def evaluate_scenario(
 ) -> dict[str, Any]:
     """Target measures of one scenario (all runs of ``result`` share the scenario).
 
-    The per-run numbers are those of :func:`fdi_repro.metrics.run_metrics` (the definitions
+    The per-run numbers are those of :func:`fdi_repro.studies.metrics.run_metrics` (the definitions
     of the Monte Carlo too); this function summarises them with intervals.
 
     Parameters

@@ -24,9 +24,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ._validate import as_finite_array, check_int, check_positive
-from .ident.arx import ARXOrder
-from .ident.outputerror import PLANT_ORDER, oe_simulate
+from .._validate import as_finite_array, check_int, check_positive
+from ..ident.arx import ARXOrder
+from ..ident.outputerror import PLANT_ORDER, oe_simulate
 
 __all__ = ["separability_rate"]
 

@@ -6,7 +6,7 @@ model, the on-line loop (VFF-RLS and detector) per detection setting, and only t
 pass, which does not feed back, is run per isolation reading, over the samples from ``L`` before
 the fault on (the isolation signal before the fault enters no claim).
 
-A reading, its claims and the scores are defined in :mod:`fdi_repro.readings`.
+A reading, its claims and the scores are defined in :mod:`fdi_repro.studies.readings`.
 """
 
 from __future__ import annotations
@@ -16,17 +16,16 @@ from dataclasses import replace
 
 import numpy as np
 
-from ._validate import check_int
-from .experiments import (
-    experiment_config,
-    nominal_model,
-    summaries_from_metrics,
-)
-from .ident.rls import ForgettingSchedule
-from .isolate.influence import influence_for, influence_study
-from .isolate.influence_matrix import InfluenceMatrix
-from .loop.linear import spectral_radius
-from .loop.simulation import LoopConfig, simulate
+from .._validate import check_int
+from ..ident.rls import ForgettingSchedule
+from ..isolate.influence import influence_for, influence_study
+from ..isolate.influence_matrix import InfluenceMatrix
+from ..loop.linear import spectral_radius
+from ..loop.simulation import LoopConfig, simulate
+from ..schemes.paper.config import DiagnosisConfig
+from ..schemes.paper.nominal import NominalModel, train_nominal
+from ..schemes.paper.online import isolation_signals, online_arx
+from .experiments import experiment_config, nominal_model, summaries_from_metrics
 from .metrics import run_metrics
 from .readings import (
     CLAIM_IDS,
@@ -39,9 +38,6 @@ from .readings import (
     run_claims,
 )
 from .results import STATUSES, offline_statuses, relay_tuning
-from .schemes.paper.config import DiagnosisConfig
-from .schemes.paper.nominal import NominalModel, train_nominal
-from .schemes.paper.online import isolation_signals, online_arx
 
 __all__ = ["Runner"]
 
@@ -187,7 +183,7 @@ class Runner:
 
     def run_summaries(self, reading: Reading) -> tuple[list, list]:
         """The per-run summaries of F1a then F1b on every seed (``2 len(seeds)``
-        :class:`~fdi_repro.experiments.RunSummary`) and their majority isolation labels."""
+        :class:`~fdi_repro.studies.experiments.RunSummary`) and their majority isolation labels."""
         p = reading.parts()
         if p.diagnosis.training == "same-run":
             return self._same_run(p)
@@ -216,7 +212,7 @@ class Runner:
 
     def _same_run(self, p: ReadingParts):
         """Each seed's pair diagnosed with a model trained on its own nominal stretch (as
-        :func:`fdi_repro.results.reproduce` does for one seed)."""
+        :func:`fdi_repro.studies.results.reproduce` does for one seed)."""
         n = len(self.seeds)
         rec_all = self._record(p)
         study = self._study(p.loop, p.diagnosis)

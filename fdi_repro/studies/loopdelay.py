@@ -45,11 +45,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ._validate import check_int
-from .ident.arx import ARXOrder, fit_arx, fit_quality, predict_arx
-from .loop.linear import spectral_radius, ultimate_gain
-from .loop.simulation import LoopConfig, simulate
-from .loop.tuning import relay_autotune
+from .._validate import check_int
+from ..ident.arx import ARXOrder, fit_arx, fit_quality, predict_arx
+from ..loop.linear import spectral_radius, ultimate_gain
+from ..loop.simulation import LoopConfig, simulate
+from ..loop.tuning import relay_autotune
 
 __all__ = ["DelayRow", "delay_study"]
 

@@ -4,8 +4,9 @@ The paper shows one run per fault.  Here every *scenario* (:mod:`fdi_repro.loop.
 parameter and factor, or no fault) is simulated ``N`` times with independent noise, and every
 run is diagnosed by several *variants* of the scheme (:mod:`fdi_repro.schemes.variants`) on the
 **same** records, so that the comparisons are paired.  This module holds the plan (everything
-off-line, computed once), the chunk runner and the per-run result table; :mod:`fdi_repro.mcsummary`
-summarises it with intervals and writes it, :mod:`fdi_repro.mcplots` draws it.
+off-line, computed once), the chunk runner and the per-run result table;
+:mod:`fdi_repro.studies.summary` summarises it with intervals and writes it,
+:mod:`fdi_repro.mcplots` draws it.
 
 Seeds and reproducibility
 -------------------------
@@ -23,8 +24,8 @@ it, and each such variant's alarms are its statistic run through the detector's 
 does not feed back, so it is computed afterwards on the post-fault part of the estimates; the
 decision at every sample (no trigonometry), the angles and magnitudes in the final tail only.
 For the ``paper`` variant the per-run numbers equal those of
-:func:`fdi_repro.experiments.run_experiments` + :func:`fdi_repro.experiments.summarize`
-(tested).
+:func:`fdi_repro.studies.experiments.run_experiments` +
+:func:`fdi_repro.studies.experiments.summarize` (tested).
 
 ROC from first crossings
 ------------------------
@@ -43,7 +44,7 @@ Because almost every false alarm of the VFF scheme happens right after start-up,
 *matched-window* false-alarm probability is also given: fault-free runs crossing ``h`` in the
 same clock window ``[fault time, fault time + roc_window)`` (steady-state discrimination).  The
 ROC also gives every detector's detection probability at a *common* false-alarm probability
-(:mod:`fdi_repro.mcsummary`), the fair comparison of statistics whose limits are not equally
+(:mod:`fdi_repro.studies.summary`), the fair comparison of statistics whose limits are not equally
 conservative.  ``T2 or Q`` is the statistic ``max(cd / T2_limit, Q / Q_limit)``.
 
 Caveats
@@ -74,14 +75,12 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from . import metrics as M
-from ._validate import check_int, check_positive
-from .detect.limits import q_limit_window
-from .detect.window import latch
-from .experiments import DEFAULT_SEED, Setup, setup
-from .ident.rls import ForgettingSchedule
-from .isolate.influence_matrix import InfluenceMatrix
-from .loop.scenarios import (
+from .._validate import check_int, check_positive
+from ..detect.limits import q_limit_window
+from ..detect.window import latch
+from ..ident.rls import ForgettingSchedule
+from ..isolate.influence_matrix import InfluenceMatrix
+from ..loop.scenarios import (
     DEFAULT_SCENARIOS,
     FAULT_TIME,
     Scenario,
@@ -90,14 +89,16 @@ from .loop.scenarios import (
     parse_scenario,
     run_seed,
 )
-from .loop.simulation import LoopConfig, simulate
-from .schemes.paper.config import DiagnosisConfig
-from .schemes.paper.nominal import NominalModel, threshold, train_nominal
-from .schemes.paper.online import OnlineResult, isolation_signals, online_arx
-from .schemes.settled import settled_arm
-from .schemes.signalpca import SignalPCADetector, signal_pca_detector
-from .schemes.structured import StructuredModel, fit_structured, run_structured
-from .schemes.variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
+from ..loop.simulation import LoopConfig, simulate
+from ..schemes.paper.config import DiagnosisConfig
+from ..schemes.paper.nominal import NominalModel, threshold, train_nominal
+from ..schemes.paper.online import OnlineResult, isolation_signals, online_arx
+from ..schemes.settled import settled_arm
+from ..schemes.signalpca import SignalPCADetector, signal_pca_detector
+from ..schemes.structured import StructuredModel, fit_structured, run_structured
+from ..schemes.variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
+from . import metrics as M
+from .experiments import DEFAULT_SEED, Setup, setup
 
 __all__ = [
     "MonteCarloPlan",
@@ -274,7 +275,8 @@ def build_plan(
     signal_lags: int = 2,
     fault_time: float = FAULT_TIME,
 ) -> MonteCarloPlan:
-    """Build the off-line part once: one :func:`~fdi_repro.experiments.setup` and its derivatives.
+    """Build the off-line part once: one :func:`~fdi_repro.studies.experiments.setup` and its
+    derivatives.
 
     Parameters
     ----------
@@ -283,7 +285,7 @@ def build_plan(
     variants : sequence of str or Variant
         Names from :data:`fdi_repro.schemes.variants.VARIANTS`, or new :class:`Variant` objects.
     s : Setup, optional
-        The paper's set-up (default :func:`fdi_repro.experiments.setup` ``()``), central
+        The paper's set-up (default :func:`fdi_repro.studies.experiments.setup` ``()``), central
         influence vectors.
     roc : bool
         Also simulate the open-loop row of the ROC.
@@ -636,7 +638,7 @@ class MonteCarloResult:
     -----
     The table is a dict of equal-length numpy columns rather than a ``pandas.DataFrame``: it is
     written once by the runner, read by boolean masks (:meth:`rows`) and by a handful of group
-    summaries in :mod:`fdi_repro.mcsummary`, and written as CSV by ~15 lines of the standard
+    summaries in :mod:`fdi_repro.studies.summary`, and written as CSV by ~15 lines of the standard
     library.  pandas would be a new runtime dependency (nothing else in the stack pulls it in)
     for that.  ``pandas.DataFrame(result.table)`` gives a data frame when a reader wants one.
     """
