@@ -155,7 +155,7 @@ def _readings(args: argparse.Namespace) -> int:
     import json
 
     from ._validate import check_int
-    from .readingsplots import write_outputs
+    from .figures.readings import write_outputs
     from .studies.outputs import write_json
     from .studies.readings import AXES, check_axes
     from .studies.readingsearch import search
@@ -284,8 +284,8 @@ def _split(values):
 def _montecarlo(args: argparse.Namespace) -> int:
     os.environ.setdefault("MPLBACKEND", "Agg")
     from ._validate import check_int, check_positive
+    from .figures.montecarlo import write_outputs
     from .loop.scenarios import DEFAULT_SCENARIOS, check_scenarios
-    from .mcplots import write_outputs
     from .schemes.variants import DEFAULT_VARIANTS, check_variants
     from .studies.montecarlo import build_plan, run_montecarlo
     from .studies.summary import headline
@@ -358,8 +358,8 @@ def _reproduce(args: argparse.Namespace) -> int:
 def _reproduce_structured(args: argparse.Namespace, loop) -> int:
     """``reproduce --scheme structured``: the paper's two faults diagnosed by the structured
     scheme, beside the paper's reported numbers."""
+    from .figures.schemes import fig_structured
     from .loop.simulation import simulate
-    from .schemefigures import fig_structured
     from .schemes.structured import fit_structured, run_structured, structured_signals
     from .studies.experiments import PAPER, experiment_config
     from .studies.metrics import run_metrics

@@ -9,7 +9,7 @@ the influence vectors; a :class:`SetupCache`, owned by the caller, keeps one per
 that changing the fault or the seed re-runs only the on-line part.
 
 :func:`build_panel` puts :func:`explore` behind ipywidgets controls that redraw the signals
-figure of paper Figs. 2-3 (:func:`~fdi_repro.figures.fig_signals`) and the verdict on every
+figure of paper Figs. 2-3 (:func:`~fdi_repro.figures.signals.fig_signals`) and the verdict on every
 change (the book's explorer chapter).  ipywidgets is imported only there: it comes with the
 package's ``book`` extra.
 """
@@ -25,7 +25,7 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from ._validate import check_choices, check_int, check_positive
-from .figures import fig_signals
+from .figures.signals import fig_signals
 from .loop.simulation import FAULT_PARAMETERS, LoopConfig
 from .schemes.paper.config import THRESHOLDS, DiagnosisConfig, ThresholdMode
 from .schemes.paper.diagnosis import DiagnosisResult
@@ -363,7 +363,7 @@ def build_panel(cache: SetupCache | None = None, *, dpi: int = 72) -> ExplorerPa
 
     The panel starts at :func:`explore`'s defaults (the paper's F1a) and runs it once.  Each
     change of a control re-runs :func:`explore` (the sliders only when released) and replaces
-    the verdict and the signals figure (:func:`~fdi_repro.figures.fig_signals`, the kind of
+    the verdict and the signals figure (:func:`~fdi_repro.figures.signals.fig_signals`, the kind of
     paper Figs. 2-3); an input out of range shows its error message instead.
 
     Parameters

@@ -172,7 +172,11 @@ def test_fig_signals_mask_without_any_detection():
 
 
 def test_figures_reexports_the_concept_modules():
-    from fdi_repro import figbase, figdistributions, figloop, figsignals, figspaces
+    from fdi_repro.figures import base as figbase
+    from fdi_repro.figures import distributions as figdistributions
+    from fdi_repro.figures import loop as figloop
+    from fdi_repro.figures import signals as figsignals
+    from fdi_repro.figures import spaces as figspaces
 
     concepts = (figloop, figsignals, figspaces, figdistributions)
     for mod in (figbase, *concepts):

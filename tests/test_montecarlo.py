@@ -12,9 +12,9 @@ from scipy import stats
 from fdi_repro import cli
 from fdi_repro.detect.limits import q_limit_jackson_mudholkar
 from fdi_repro.detect.window import window_centroids
+from fdi_repro.figures.montecarlo import write_outputs
 from fdi_repro.loop.scenarios import DEFAULT_SCENARIOS, parse_scenario, run_seed
 from fdi_repro.loop.simulation import simulate
-from fdi_repro.mcplots import write_outputs
 from fdi_repro.schemes.paper.nominal import NominalModel
 from fdi_repro.schemes.paper.online import online_arx
 from fdi_repro.schemes.signalpca import lagged_signals

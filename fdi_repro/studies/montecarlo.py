@@ -6,7 +6,7 @@ run is diagnosed by several *variants* of the scheme (:mod:`fdi_repro.schemes.va
 **same** records, so that the comparisons are paired.  This module holds the plan (everything
 off-line, computed once), the chunk runner and the per-run result table;
 :mod:`fdi_repro.studies.summary` summarises it with intervals and writes it,
-:mod:`fdi_repro.mcplots` draws it.
+:mod:`fdi_repro.figures.montecarlo` draws it.
 
 Seeds and reproducibility
 -------------------------

@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .loop.scenarios import FAULT_TIME
-from .studies.montecarlo import MonteCarloResult
-from .studies.summary import write_summary
+from ..loop.scenarios import FAULT_TIME
+from ..studies.montecarlo import MonteCarloResult
+from ..studies.summary import write_summary
 
 if TYPE_CHECKING:  # matplotlib is imported when a figure is drawn, not with the module
     from matplotlib.figure import Figure
@@ -90,7 +90,7 @@ def plot_delays(result: MonteCarloResult, variant: str = "paper") -> Figure:
         # matplotlib types bins as int | Sequence[float] | str; hist takes an array just as well
         ax.hist(np.maximum(d[ok], Ts * 0.5), bins=bins, color="tab:blue")  # type: ignore[arg-type]
         ax.set_xscale("log")
-        from .studies.metrics import wilson_interval
+        from ..studies.metrics import wilson_interval
 
         lo, hi = wilson_interval(int(np.sum(~ok)), ok.size)
         ax.set_title(f"{s.name}: missed {np.mean(~ok):.0%} [{lo:.0%}, {hi:.0%}]", fontsize=9)

@@ -1,7 +1,7 @@
 """What every figure of the book shares: input checks, the true fault of a run, colours, saving.
 
-The figure modules (:mod:`fdi_repro.figsignals`, :mod:`fdi_repro.figspaces`,
-:mod:`fdi_repro.figloop`; all re-exported by :mod:`fdi_repro.figures`) build
+The figure modules (:mod:`fdi_repro.figures.signals`, :mod:`fdi_repro.figures.spaces`,
+:mod:`fdi_repro.figures.loop`; all re-exported by :mod:`fdi_repro.figures`) build
 :class:`matplotlib.figure.Figure` objects with the object-oriented API, never through pyplot's
 state, and attach the key numbers they draw as ``fig.fdi_data``.  This module holds the pieces
 they have in common, so that each is written once.
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from .schemes.paper.diagnosis import DiagnosisResult
+from ..schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = [
     "IV_COLORS",

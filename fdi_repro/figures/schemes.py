@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-from ._validate import check_int
-from .isolate.influence_matrix import UNKNOWN
-from .loop.simulation import SimRecord
-from .schemes.base import SchemeResult
+from .._validate import check_int
+from ..isolate.influence_matrix import UNKNOWN
+from ..loop.simulation import SimRecord
+from ..schemes.base import SchemeResult
 
 __all__ = ["fig_structured"]
 

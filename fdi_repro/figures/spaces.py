@@ -24,10 +24,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Ellipse
 
-from .detect.window import window_centroids
-from .figbase import arm_step, check_result, check_run, iv_color, maybe_save, set_data, true_fault
-from .isolate.influence_matrix import direct_angles
-from .schemes.paper.diagnosis import DiagnosisResult
+from ..detect.window import window_centroids
+from ..isolate.influence_matrix import direct_angles
+from ..schemes.paper.diagnosis import DiagnosisResult
+from .base import arm_step, check_result, check_run, iv_color, maybe_save, set_data, true_fault
 
 __all__ = ["fig4_scores", "fig5_influence"]
 

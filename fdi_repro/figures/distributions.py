@@ -17,7 +17,7 @@ from os import PathLike
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figbase import maybe_save, set_data
+from .base import maybe_save, set_data
 
 __all__ = ["EcdfPanel", "ecdf", "fig_ecdfs"]
 

@@ -24,7 +24,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import FancyBboxPatch
 from matplotlib.ticker import NullFormatter
 
-from .figbase import maybe_save, set_data
+from .base import maybe_save, set_data
 
 __all__ = ["fig1_block_diagram", "fig_loop_delay"]
 

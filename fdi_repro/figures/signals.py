@@ -19,7 +19,8 @@ from os import PathLike
 import numpy as np
 from matplotlib.figure import Figure
 
-from .figbase import (
+from ..schemes.paper.diagnosis import DiagnosisResult
+from .base import (
     FAULT_LINE,
     TRUE_STYLE,
     arm_step,
@@ -31,7 +32,6 @@ from .figbase import (
     set_data,
     true_fault,
 )
-from .schemes.paper.diagnosis import DiagnosisResult
 
 __all__ = ["fig_signals", "fig2", "fig3"]
 
