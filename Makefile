@@ -57,4 +57,4 @@ mutate: $(STAMP)
 
 clean:
 	rm -rf _build
-	rm -f book/api/*.rst
+	rm -rf book/api

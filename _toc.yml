@@ -16,48 +16,85 @@ chapters:
   - file: book/beyond
   - file: book/works
   - file: book/api
-    # One page per module, in the order of the data flow.  Each book/api/<module> page is
-    # generated from fdi_repro.<module>'s docstrings by _ext/api_pages.py: to add a module to the
-    # reference, add its line here.
+    # One page per module, in the order of the data flow, grouped by stage: a stage's page is its
+    # subpackage (its docstring), with the modules as sections.  Each book/api/<path> page is
+    # generated from the docstrings of fdi_repro.<path> (slashes read as dots) by
+    # _ext/api_pages.py: to add a module to the reference, add its line here.
     sections:
-      - file: book/api/kernels
-      - file: book/api/plant
-      - file: book/api/controller
-      - file: book/api/simulation
-      - file: book/api/scenarios
-      - file: book/api/arx
-      - file: book/api/rls
-      - file: book/api/pca
-      - file: book/api/detection
-      - file: book/api/signalpca
-      - file: book/api/isolation
-      - file: book/api/influence
-      - file: book/api/readings
-      - file: book/api/readingrunner
-      - file: book/api/readingsearch
-      - file: book/api/readingsplots
-      - file: book/api/diagnosis
-      - file: book/api/experiments
-      - file: book/api/results
-      - file: book/api/metrics
-      - file: book/api/variants
-      - file: book/api/montecarlo
-      - file: book/api/mcsummary
-      - file: book/api/mcplots
-      - file: book/api/outputs
+      - file: book/api/_engine
+        sections:
+          - file: book/api/_engine/jit
+          - file: book/api/_engine/loop
+          - file: book/api/_engine/rls
+          - file: book/api/_engine/window
+          - file: book/api/_engine/online
+          - file: book/api/_engine/isolation
+          - file: book/api/_engine/sequential
+          - file: book/api/_engine/signatures
+      - file: book/api/loop
+        sections:
+          - file: book/api/loop/plant
+          - file: book/api/loop/controller
+          - file: book/api/loop/simulation
+          - file: book/api/loop/tuning
+          - file: book/api/loop/linear
+          - file: book/api/loop/scenarios
+      - file: book/api/ident
+        sections:
+          - file: book/api/ident/arx
+          - file: book/api/ident/rls
+          - file: book/api/ident/outputerror
+          - file: book/api/ident/parity
+      - file: book/api/detect
+        sections:
+          - file: book/api/detect/pca
+          - file: book/api/detect/limits
+          - file: book/api/detect/window
+          - file: book/api/detect/sequential
+      - file: book/api/isolate
+        sections:
+          - file: book/api/isolate/influence_matrix
+          - file: book/api/isolate/influence
+          - file: book/api/isolate/signatures
+          - file: book/api/isolate/mahalanobis
       - file: book/api/schemes
-      - file: book/api/outputerror
-      - file: book/api/parity
-      - file: book/api/sequential
-      - file: book/api/signatures
-      - file: book/api/structured
-      - file: book/api/arming
-      - file: book/api/mahalanobis
-      - file: book/api/information
-      - file: book/api/evaluation
-      - file: book/api/schemefigures
+        sections:
+          - file: book/api/schemes/base
+          - file: book/api/schemes/paper
+            sections:
+              - file: book/api/schemes/paper/config
+              - file: book/api/schemes/paper/nominal
+              - file: book/api/schemes/paper/online
+              - file: book/api/schemes/paper/diagnosis
+          - file: book/api/schemes/settled
+          - file: book/api/schemes/mahalanobis
+          - file: book/api/schemes/signalpca
+          - file: book/api/schemes/structured
+          - file: book/api/schemes/variants
+      - file: book/api/studies
+        sections:
+          - file: book/api/studies/metrics
+          - file: book/api/studies/evaluation
+          - file: book/api/studies/experiments
+          - file: book/api/studies/results
+          - file: book/api/studies/montecarlo
+          - file: book/api/studies/summary
+          - file: book/api/studies/readings
+          - file: book/api/studies/readingrunner
+          - file: book/api/studies/readingsearch
+          - file: book/api/studies/information
+          - file: book/api/studies/loopdelay
+          - file: book/api/studies/outputs
       - file: book/api/figures
-      - file: book/api/loopdelay
-      - file: book/api/tuning
+        sections:
+          - file: book/api/figures/base
+          - file: book/api/figures/signals
+          - file: book/api/figures/spaces
+          - file: book/api/figures/loop
+          - file: book/api/figures/distributions
+          - file: book/api/figures/montecarlo
+          - file: book/api/figures/readings
+          - file: book/api/figures/schemes
       - file: book/api/explorer
+      - file: book/api/cli
   - file: book/references

@@ -483,8 +483,9 @@ def test_toc_pages_lists_every_page_in_order():
     chapters, pages = toc_pages()
     assert chapters[0] == "book/intro.html" and pages[0] == "book/intro.html"
     assert set(chapters) <= set(pages) and len(pages) > len(chapters)
-    assert pages.index("book/api.html") < pages.index("book/api/plant.html")
-    assert "book/api/plant.html" not in chapters
+    assert pages.index("book/api.html") < pages.index("book/api/loop.html")
+    assert pages.index("book/api/loop.html") < pages.index("book/api/loop/plant.html")
+    assert "book/api/loop/plant.html" not in chapters
 
 
 def test_browser_check_itself(browser, tmp_path):
