@@ -1,10 +1,12 @@
 """Mutation testing of the core modules (``make mutate``; a maintainer command, not in CI).
 
-The core is the arithmetic of the scheme and the Python that guards it: ``rls.py``, ``pca.py``,
-``isolation.py`` and ``detection.py``, and the numba kernels they call (``CORE_KERNELS`` of
-``kernels.py``).  Each mutant is run against the core's own tests (``TEST_FILES``: the four
-modules' test files and ``test_engine.py``, the kernels' own; the ``slow`` million-sample test and
-the two tests of ``DESELECT`` left out), and the score is printed per module.
+The core is the arithmetic of the scheme and the Python that guards it: ``ident/rls.py``,
+``detect/pca.py`` and ``detect/limits.py``, ``isolate/influence_matrix.py`` and
+``detect/window.py``, and the numba kernels they call (``CORE_KERNELS``, in ``_engine/rls.py``,
+``_engine/window.py`` and ``_engine/isolation.py``).  Each mutant is run against the core's own
+tests (``TEST_FILES``: the modules' test files and ``test_engine.py``, the kernels' own; the
+``slow`` million-sample test and the tests of ``DESELECT`` left out), and the score is printed
+per module.
 
 Why a staged copy: mutmut 3 mutates a function by renaming it and dispatching to the original
 or a mutant through a Python "trampoline"; it leaves decorated functions alone, and a compiled
@@ -13,12 +15,12 @@ kernel could not call a trampoline anyway.  So the package is copied to ``_build
 everything runs with ``NUMBA_DISABLE_JIT=1``: numba's ``njit`` then returns the plain Python
 function, so the kernels run as the Python they are written in (numba compiles the same
 semantics; without the compile time the core tests even run faster).  Kernels outside the core
-(the simulation, the diagnosis loop, the sequential tests) keep their decorator, which is what
-tells mutmut not to mutate them.  The decorator factory ``_kernel`` itself runs only at import
-(``IMPORT_TIME``), before any mutant is active: it is staged with a ``# pragma: no mutate block``
-so that mutmut skips it.  As mutmut leaves decorated functions alone, the read-only ``@property``
-getters of the core modules are staged as plain methods wrapped by ``property()`` after their
-definition (``ForgettingSchedule.recover_steps`` turns ``recover`` into samples).
+(the simulation, the on-line loop of ``_engine/online.py``, the sequential tests) keep their
+decorator, which is what tells mutmut not to mutate them.  The decorator factory ``_kernel``
+runs only at import, before any mutant is active: it lives in ``_engine/jit.py``, which is not
+mutated.  As mutmut leaves decorated functions alone, the read-only ``@property`` getters of
+the core modules are staged as plain methods wrapped by ``property()`` after their definition
+(``ForgettingSchedule.recover_steps`` turns ``recover`` into samples).
 
 Accepted equivalent mutants are listed in ``tests/mutation_equivalents.md`` (one table row per
 mutant: its name, the mutated line, why no test can kill it).  The report checks each row
@@ -41,7 +43,6 @@ from __future__ import annotations
 
 import argparse
 import ast
-import io
 import json
 import os
 import re
@@ -49,40 +50,48 @@ import shutil
 import subprocess
 import sys
 import time
-import tokenize
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 WORK = ROOT / "_build" / "mutate"
 EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.md"
 
-CORE_MODULES = ("rls.py", "pca.py", "isolation.py", "detection.py", "kernels.py")
+#: The core's kernels, per engine module: those the core modules call, and their steps.
+CORE_KERNELS = {
+    "_engine/rls.py": (
+        "_tau",
+        "_phase",
+        "_law_table",
+        "tau_values",
+        "_rls_update",
+        "_lambda",
+        "rls_series",
+        "rls_rows",
+    ),
+    "_engine/window.py": (
+        # detect/pca.py
+        "_standardize_project",
+        "scores_series",
+        "_t2",
+        "t2_series",
+        # detect/window.py
+        "_window_step",
+        "centroid_series",
+        "_alarm_update",
+        "detector_rows",
+        "alarm_series",
+    ),
+    "_engine/isolation.py": ("_isolate_row", "isolate_rows"),
+}
 
-#: Kernels of the core: those rls.py, pca.py, isolation.py and detection.py call, and their steps.
-CORE_KERNELS = (
-    # rls.py
-    "_tau",
-    "_phase",
-    "_law_table",
-    "tau_values",
-    "_rls_update",
-    "_lambda",
-    "rls_series",
-    "rls_rows",
-    # pca.py
-    "_standardize_project",
-    "scores_series",
-    "_t2",
-    "t2_series",
-    # detection.py
-    "_window_step",
-    "centroid_series",
-    "_alarm_update",
-    "detector_rows",
-    "alarm_series",
-    # isolation.py
-    "_isolate_row",
-    "isolate_rows",
+#: The mutated files, under fdi_repro/: the core modules, then the kernels' modules.
+CORE_MODULES = (
+    "ident/rls.py",
+    "detect/pca.py",
+    "detect/limits.py",
+    "isolate/influence_matrix.py",
+    "detect/window.py",
+    *CORE_KERNELS,
 )
 
 TEST_FILES = (
@@ -94,11 +103,13 @@ TEST_FILES = (
 )
 
 #: Left out: the Monte Carlo table (minutes without the compiler; the pipeline's, not the core's)
-#: and the on-disk cache test (meaningless with NUMBA_DISABLE_JIT).  The ``slow`` marker leaves
-#: out the million-sample RLS run.
+#: and the on-disk cache tests (meaningless with NUMBA_DISABLE_JIT; the stale-cache test even
+#: compiles the staged kernels, whose core steps are plain Python there).  The ``slow`` marker
+#: leaves out the million-sample RLS run.
 DESELECT = (
     "tests/test_engine.py::test_monte_carlo_table_equals_the_numpy_engine",
     "tests/test_engine.py::test_numba_cache_dir_works_with_a_read_only_package",
+    "tests/test_engine.py::test_an_edited_callee_recompiles_its_callers",
 )
 
 MUTMUT_CONFIG = f"""
@@ -112,13 +123,6 @@ pytest_add_cli_args = ["-m", "not slow", "-p", "no:cacheprovider",
 pytest_add_cli_args_test_selection = {json.dumps(list(TEST_FILES))}
 use_git_change_detection = false
 """
-
-#: Functions of ``kernels.py`` that run only at import (the factory of the numba decorator), before
-#: any mutant can be active: their mutants could only ever be "no tests".  They are staged with a
-#: ``# pragma: no mutate block`` on their ``def`` line, which makes mutmut skip the whole function
-#: whatever its formatting (a ``do_not_mutate_patterns`` regex matches single lines only, and
-#: stops matching as soon as a formatter rewraps the statement).
-IMPORT_TIME = ("_kernel",)
 
 KILLED = "killed"
 STATUS = {
@@ -139,38 +143,14 @@ STATUS = {
 
 
 # ----------------------------------------------------------------------------------- staging
-def _header_end(source: str, fn: ast.FunctionDef) -> int:
-    """0-based index of the line holding the colon that ends ``fn``'s ``def`` header."""
-    depth = 0
-    tokens = tokenize.generate_tokens(io.StringIO(source).readline)
-    for tok in tokens:
-        if tok.start[0] < fn.lineno or tok.type != tokenize.OP:
-            continue
-        if tok.string in "([{":
-            depth += 1
-        elif tok.string in ")]}":
-            depth -= 1
-        elif tok.string == ":" and depth == 0:
-            return tok.start[0] - 1
-    raise SystemExit(f"tools/mutate.py: no end of the def header of {fn.name}")
-
-
-def strip_core_kernel_decorators(source: str) -> str:
-    """``kernels.py`` with the ``@_kernel(...)`` line of every core kernel commented out, and
-    the functions of ``IMPORT_TIME`` marked ``# pragma: no mutate block`` (line numbers kept)."""
+def strip_core_kernel_decorators(source: str, kernels: tuple[str, ...], where: str) -> str:
+    """An engine module with the ``@_kernel(...)`` line of each of its core ``kernels``
+    commented out (line numbers kept)."""
     tree = ast.parse(source)
     lines = source.splitlines(keepends=True)
     found = set()
-    skipped = set()
     for node in tree.body:
-        if isinstance(node, ast.FunctionDef) and node.name in IMPORT_TIME:
-            i = _header_end(source, node)
-            if "#" in lines[i]:
-                raise SystemExit(f"tools/mutate.py: a comment ends the def line of {node.name}")
-            lines[i] = lines[i].rstrip("\r\n") + "  # pragma: no mutate block\n"
-            skipped.add(node.name)
-            continue
-        if not isinstance(node, ast.FunctionDef) or node.name not in CORE_KERNELS:
+        if not isinstance(node, ast.FunctionDef) or node.name not in kernels:
             continue
         decos = node.decorator_list
         ok = (
@@ -189,9 +169,9 @@ def strip_core_kernel_decorators(source: str) -> str:
             indent = lines[i][: len(lines[i]) - len(lines[i].lstrip())]
             lines[i] = f"{indent}# {lines[i].strip()}  (removed by tools/mutate.py)\n"
         found.add(node.name)
-    missing = sorted(set(CORE_KERNELS) - found) + sorted(set(IMPORT_TIME) - skipped)
+    missing = sorted(set(kernels) - found)
     if missing:
-        raise SystemExit(f"tools/mutate.py: functions not found in kernels.py: {missing}")
+        raise SystemExit(f"tools/mutate.py: kernels not found in {where}: {missing}")
     return "".join(lines)
 
 
@@ -255,10 +235,11 @@ def stage(fresh: bool) -> None:
                 and src.suffix not in (".pyc", ".nbi", ".nbc")
             ):
                 dst = WORK / src.relative_to(ROOT)
+                rel = src.relative_to(ROOT / "fdi_repro").as_posix() if name == "fdi_repro" else ""
                 text = None
-                if src == ROOT / "fdi_repro" / "kernels.py":
-                    text = strip_core_kernel_decorators(src.read_text())
-                elif src.parent == ROOT / "fdi_repro" and src.name in CORE_MODULES:
+                if rel in CORE_KERNELS:
+                    text = strip_core_kernel_decorators(src.read_text(), CORE_KERNELS[rel], rel)
+                elif rel in CORE_MODULES:
                     text = unwrap_properties(src.read_text())
                 _sync(src, dst, text)
     _sync(
@@ -288,6 +269,16 @@ def load_results() -> dict[str, dict[str, str]]:
     return out
 
 
+def module_of(name: str) -> str:
+    """The core module (``ident/rls.py``) of a mutant name (``fdi_repro.ident.rls.x_rls__mutmut_1``,
+    ``fdi_repro.ident.rls.xǁRecursiveLeastSquaresǁstep__mutmut_4``)."""
+    parts = name.split(".")
+    for i, part in enumerate(parts):
+        if part.startswith(("x_", "xǁ")):
+            return "/".join(parts[1:i]) + ".py"
+    raise ValueError(f"not a mutant name: {name}")
+
+
 def diff_of(name: str) -> str:
     """The unified diff of a mutant (mutmut's own, read in-process from the staged copy)."""
     from mutmut.mutation.diff_apply import get_diff_for_mutant
@@ -295,7 +286,7 @@ def diff_of(name: str) -> str:
     cwd = os.getcwd()
     os.chdir(WORK)
     try:
-        return get_diff_for_mutant(name, path=f"fdi_repro/{name.split('.')[1]}.py")
+        return get_diff_for_mutant(name, path=f"fdi_repro/{module_of(name)}")
     finally:
         os.chdir(cwd)
 
@@ -332,8 +323,7 @@ def report(show_survivors: bool) -> int:
     accepted = load_equivalents()
     stale = []
     for name, line in accepted.items():
-        mod = name.split(".")[1] + ".py"
-        status = results.get(mod, {}).get(name)
+        status = results.get(module_of(name), {}).get(name)
         if status is None:
             stale.append(f"{name}: no such mutant")
         elif status != "survived":
@@ -341,7 +331,7 @@ def report(show_survivors: bool) -> int:
         elif changed_lines(diff_of(name))[1] != line:
             stale.append(f"{name}: the mutant is now `{changed_lines(diff_of(name))[1]}`")
     print(
-        f"\n{'module':<14}{'mutants':>8}{'killed':>8}{'survived':>9}{'other':>7}"
+        f"\n{'module':<28}{'mutants':>8}{'killed':>8}{'survived':>9}{'other':>7}"
         f"{'score':>8}{'accepted':>9}{'adjusted':>10}"
     )
     tot = dict(n=0, k=0, s=0, e=0)
@@ -353,13 +343,13 @@ def report(show_survivors: bool) -> int:
         e = sum(1 for name, st in res.items() if st == "survived" and name in accepted)
         survivors += [name for name, st in res.items() if st != KILLED and name not in accepted]
         adj = k / (n - e) if n > e else 1.0
-        print(f"{mod:<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}{adj:>10.1%}")
+        print(f"{mod:<28}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}{adj:>10.1%}")
         tot["n"] += n
         tot["k"] += k
         tot["s"] += s
         tot["e"] += e
     n, k, s, e = tot["n"], tot["k"], tot["s"], tot["e"]
-    print(f"{'core':<14}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}{k / (n - e):>10.1%}")
+    print(f"{'core':<28}{n:>8}{k:>8}{s:>9}{n - k - s:>7}{k / n:>8.1%}{e:>9}{k / (n - e):>10.1%}")
     print(
         f"\nscore: {k} of {n} mutants killed ({k / n:.1%}); {e} accepted as equivalent "
         f"(tests/mutation_equivalents.md): {k} of {n - e} ({k / (n - e):.1%})"
@@ -371,7 +361,7 @@ def report(show_survivors: bool) -> int:
     if survivors:
         print(f"\n{len(survivors)} mutants neither killed nor accepted:")
         for name in survivors:
-            status = results[name.split(".")[1] + ".py"][name]
+            status = results[module_of(name)][name]
             if show_survivors:
                 print(f"\n## {status}\n{diff_of(name)}")
             else:
