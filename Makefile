@@ -47,9 +47,10 @@ bench: $(STAMP)
 notebooks: $(STAMP)
 	$(BIN)/python tools/execute_notebooks.py
 
-# Mutation testing of the core (rls, pca, isolation, detection and their kernels) against their
-# own tests: a maintainer command, not in CI (about 10 min on 2 cores).  Score per module; the
-# accepted equivalent mutants are listed in tests/mutation_equivalents.md (tools/mutate.py).
+# Mutation testing of the core (ident/rls, detect/pca and limits, isolate/influence_matrix,
+# detect/window and their kernels in _engine/) against their own tests: a maintainer command, not
+# in CI (about 10 min on 2 cores).  Score per module; the accepted equivalent mutants are listed
+# in tests/mutation_equivalents.md (tools/mutate.py).
 MUTATE_JOBS ?= 2
 mutate: $(STAMP)
 	$(BIN)/python -m pip install -q -c constraints.txt -e ".[mutation]"
