@@ -21,6 +21,7 @@ chapters:
     # generated from the docstrings of fdi_repro.<path> (slashes read as dots) by
     # _ext/api_pages.py: to add a module to the reference, add its line here.
     sections:
+      - file: book/api/_validate
       - file: book/api/_engine
         sections:
           - file: book/api/_engine/jit

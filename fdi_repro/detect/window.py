@@ -13,7 +13,7 @@ ellipse of eq. (7), ``c_1^2/lambda_1 + c_2^2/lambda_2 <= T^2_alpha``.
 * ``fd(k) = cd(k) > limit``; its rising edge ``onset`` is the detection instant ``k_f``.
 
 One implementation, three interfaces: the window mean, the T^2 of the centroid and the latch are
-the compiled steps of :mod:`fdi_repro._engine`, run over whole records by
+the compiled steps of :mod:`fdi_repro._engine.window`, run over whole records by
 :func:`window_centroids` / :func:`centroid_statistic` / :func:`alarm_sequence` (off-line), one
 sample per call by :class:`WindowDetector` (on-line, batched over runs), and inside the
 diagnosis loop (:func:`fdi_repro.schemes.paper.online.online_arx`).  Fed the same samples, the three
@@ -208,7 +208,7 @@ class WindowDetector:
     Like a Kalman-filter object, it holds state and is advanced one sample at a time with
     :meth:`step`.  The state of each run is a ring buffer of the last ``L`` score vectors
     (shape ``(N, L, a)``), the ring position, the number of samples in the window and the
-    alarm latch.  Each step is the compiled detector step of :mod:`fdi_repro._engine`.
+    alarm latch.  Each step is the compiled detector step of :mod:`fdi_repro._engine.window`.
 
     Parameters
     ----------

@@ -226,7 +226,7 @@ class RecursiveLeastSquares:
     ``k`` and the latest detection sample ``k_f`` of each run) and advances one sample per
     :meth:`step`.  The on-line diagnosis loop calls :meth:`fault_detected` at a detection onset
     so that the forgetting schedule switches to its post-fault law from that sample on.  Each
-    step runs the compiled update of :mod:`fdi_repro._engine`, the one :func:`rls` and the
+    step runs the compiled update of :mod:`fdi_repro._engine.rls`, the one :func:`rls` and the
     diagnosis loop run, so a record processed step by step gives the same numbers, bit for bit.
 
     Parameters

@@ -1,7 +1,7 @@
 """The paper's scheme, on-line diagnosis loop of paper III.C: VFF-RLS -> sliding-window PCA ->
 influence matrix.
 
-Per sample ``k`` (one compiled loop over time, runs in parallel; :mod:`fdi_repro._engine`):
+Per sample ``k`` (one compiled loop over time, runs in parallel; :mod:`fdi_repro._engine.online`):
 
 1. VFF-RLS updates ``theta(k)`` of ARX(3, 2, 6) from ``(r, y)`` (II.C, :mod:`fdi_repro.ident.rls`);
 2. after start-up, the window detector tests the centroid of the last ``L = 15`` projected
