@@ -97,11 +97,11 @@ def fig_signals(
     -------
     matplotlib.figure.Figure
         Eight axes sharing the time axis.  ``fig.fdi_data``: ``run``, ``limit`` (the threshold
-        drawn), ``fault`` (:func:`true_fault`), ``detection_time`` (first detection onset at or
-        after the fault [s], None if none), ``detection_delay`` [s], ``panels`` (the
-        y-labels, top to bottom) and ``isolation_shown_from`` (time [s] from which ``an`` and
-        ``fm`` are drawn: the first sample without masking, the first detection onset with it,
-        None when masking leaves nothing to draw).
+        drawn), ``fault`` (:func:`~fdi_repro.figures.base.true_fault`), ``detection_time`` (first
+        detection onset at or after the fault [s], None if none), ``detection_delay`` [s],
+        ``panels`` (the y-labels, top to bottom) and ``isolation_shown_from`` (time [s] from which
+        ``an`` and ``fm`` are drawn: the first sample without masking, the first detection onset
+        with it, None when masking leaves nothing to draw).
     """
     result = check_result(result)
     run = check_run(result, run)
