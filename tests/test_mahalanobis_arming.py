@@ -1,5 +1,5 @@
-"""Tests for fdi_repro.isolate.mahalanobis (GLR isolation with the nominal covariance) and
-fdi_repro.schemes.settled (arming when the estimator has settled)."""
+"""Tests for fdi_repro.isolate.mahalanobis and fdi_repro.schemes.mahalanobis (GLR isolation with
+the nominal covariance) and fdi_repro.schemes.settled (arming when the estimator has settled)."""
 
 from __future__ import annotations
 

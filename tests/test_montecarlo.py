@@ -1,5 +1,6 @@
-"""Tests of the Monte Carlo evaluation (fdi_repro.studies.montecarlo, mcsummary, mcplots, variants,
-scenarios, signalpca) on a tiny Monte Carlo (4 runs x 2 scenarios, full 1200 s)."""
+"""Tests of the Monte Carlo evaluation (fdi_repro.studies.montecarlo and summary,
+fdi_repro.figures.montecarlo, fdi_repro.schemes.variants and signalpca, fdi_repro.loop.scenarios)
+on a tiny Monte Carlo (4 runs x 2 scenarios, full 1200 s)."""
 
 import csv
 import json
@@ -409,7 +410,7 @@ def test_a_dying_worker_raises_instead_of_hanging(tmp_path):
 
     script = tmp_path / "unguarded.py"
     script.write_text(
-        "from fdi_repro import montecarlo as mc\n"
+        "from fdi_repro.studies import montecarlo as mc\n"
         "mc.run_montecarlo(2, scenarios=['nominal'], variants=['paper'], workers=2, chunk_size=1,\n"
         "                  progress=False)\n"
     )

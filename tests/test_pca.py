@@ -1,4 +1,4 @@
-"""Tests of fdi_repro.detect.pca (paper eq. (3)-(7))."""
+"""Tests of fdi_repro.detect.pca and fdi_repro.detect.limits (paper eq. (3)-(7))."""
 
 import numpy as np
 import pytest
