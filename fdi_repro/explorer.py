@@ -1,7 +1,7 @@
 """The live explorer: one diagnosed run of any single fault, and a verdict on its isolation.
 
 :func:`explore` simulates the loop of paper Fig. 1 with one abrupt parametric fault (any
-parameter of :data:`~fdi_repro.simulation.FAULT_PARAMETERS`, any factor and time), diagnoses it
+parameter of :data:`~fdi_repro.loop.simulation.FAULT_PARAMETERS`, any factor and time), diagnoses it
 on-line (VFF-RLS, sliding-window PCA, influence-matrix isolation, Sec. II) and says in one
 sentence whether the scheme isolated it (:class:`Verdict`).  The off-line part of the scheme
 (nominal PCA model and influence matrix) depends only on the loop delay, the threshold mode and
@@ -9,7 +9,7 @@ the influence vectors; a :class:`SetupCache`, owned by the caller, keeps one per
 that changing the fault or the seed re-runs only the on-line part.
 
 :func:`build_panel` puts :func:`explore` behind ipywidgets controls that redraw the signals
-figure of paper Figs. 2-3 (:func:`~fdi_repro.figures.fig_signals`) and the verdict on every
+figure of paper Figs. 2-3 (:func:`~fdi_repro.figures.signals.fig_signals`) and the verdict on every
 change (the book's explorer chapter).  ipywidgets is imported only there: it comes with the
 package's ``book`` extra.
 """
@@ -25,10 +25,19 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from ._validate import check_choices, check_int, check_positive
-from .diagnosis import THRESHOLDS, DiagnosisConfig, DiagnosisResult, ThresholdMode
-from .experiments import DEFAULT_SEED, FAULT_TIME, RunSummary, Setup, run_configs, setup, summarize
-from .figures import fig_signals
-from .simulation import FAULT_PARAMETERS, LoopConfig
+from .figures.signals import fig_signals
+from .loop.simulation import FAULT_PARAMETERS, LoopConfig
+from .schemes.paper.config import THRESHOLDS, DiagnosisConfig, ThresholdMode
+from .schemes.paper.diagnosis import DiagnosisResult
+from .studies.experiments import (
+    DEFAULT_SEED,
+    FAULT_TIME,
+    RunSummary,
+    Setup,
+    run_configs,
+    setup,
+    summarize,
+)
 
 __all__ = [
     "VERDICTS",
@@ -89,7 +98,7 @@ class Verdict:
 def verdict(
     summary: RunSummary, parameter: str | None, factor: float, influence: tuple[str, ...]
 ) -> Verdict:
-    """The verdict on one run from its summary (:func:`~fdi_repro.experiments.summarize`).
+    """The verdict on one run from its summary (:func:`~fdi_repro.studies.experiments.summarize`).
 
     The rules, in order:
 
@@ -242,7 +251,7 @@ def explore(
     Parameters
     ----------
     parameter : str or None
-        Faulty parameter, one of :data:`~fdi_repro.simulation.FAULT_PARAMETERS`; None for a
+        Faulty parameter, one of :data:`~fdi_repro.loop.simulation.FAULT_PARAMETERS`; None for a
         fault-free run (then ``factor`` and ``fault_time`` are not used).
     factor : float
         New value / nominal value: > 0 and not 1 (1.5: a 50 % increase).
@@ -253,7 +262,7 @@ def explore(
     delay : int
         Loop transport delay [samples] (>= 0; the default 5 makes the paper's nk = 6).
     threshold : str
-        Detection threshold mode, one of :data:`~fdi_repro.diagnosis.THRESHOLDS`.
+        Detection threshold mode, one of :data:`~fdi_repro.schemes.paper.config.THRESHOLDS`.
     influence : sequence of str
         Parameters with an influence vector (eq. 9), at least one, no repeats; the paper's are
         ``("R", "Kp")``.
@@ -354,7 +363,7 @@ def build_panel(cache: SetupCache | None = None, *, dpi: int = 72) -> ExplorerPa
 
     The panel starts at :func:`explore`'s defaults (the paper's F1a) and runs it once.  Each
     change of a control re-runs :func:`explore` (the sliders only when released) and replaces
-    the verdict and the signals figure (:func:`~fdi_repro.figures.fig_signals`, the kind of
+    the verdict and the signals figure (:func:`~fdi_repro.figures.signals.fig_signals`, the kind of
     paper Figs. 2-3); an input out of range shows its error message instead.
 
     Parameters

@@ -108,7 +108,7 @@ def assert_montecarlo_matches(ref, s) -> None:
     """20 Monte Carlo runs (seed 7) of :data:`MC_VARIANTS` on set-up ``s`` against the stored
     per-run table and ROC scores: numbers within :data:`RTOL_ESTIMATE` (they are all computed
     from the estimates), labels, counts and NaN patterns identical."""
-    from fdi_repro import montecarlo as mc
+    from fdi_repro.studies import montecarlo as mc
 
     r = mc.run_montecarlo(20, seed=7, plan=mc.build_plan(variants=MC_VARIANTS, s=s))
     keep = np.isin(ref["mc_variant"], MC_VARIANTS)

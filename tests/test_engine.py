@@ -1,4 +1,4 @@
-"""The compiled engine (fdi_repro.kernels) against the numpy engine it replaced, and its
+"""The compiled engine (fdi_repro._engine) against the numpy engine it replaced, and its
 invariances: batch, threads and chunking; the step-wise objects against the whole-record
 kernels; input validation before any kernel is called."""
 
@@ -15,15 +15,17 @@ import numpy as np
 import pytest
 from _golden import REFERENCE, assert_experiments_match, assert_montecarlo_matches
 
-from fdi_repro import experiments as ex
-from fdi_repro.arx import regressor_matrix
-from fdi_repro.detection import WindowDetector, alarm_sequence, centroid_statistic
-from fdi_repro.diagnosis import DiagnosisConfig, diagnose, online_arx
-from fdi_repro.rls import ForgettingSchedule, RecursiveLeastSquares, rls
-from fdi_repro.simulation import LoopConfig, simulate
+from fdi_repro.detect.window import WindowDetector, alarm_sequence, centroid_statistic
+from fdi_repro.ident.arx import regressor_matrix
+from fdi_repro.ident.rls import ForgettingSchedule, RecursiveLeastSquares, rls
+from fdi_repro.loop.simulation import LoopConfig, simulate
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.schemes.paper.diagnosis import diagnose
+from fdi_repro.schemes.paper.online import online_arx
+from fdi_repro.studies import experiments as ex
 
 #: The reference engine isolated while the alarm was on: the default until the readings search
-#: made it "latched" (fdi_repro.readings).
+#: made it "latched" (fdi_repro.studies.readings).
 ALARM = DiagnosisConfig(isolate="alarm")
 
 
@@ -95,7 +97,7 @@ def test_stepwise_rls_equals_the_whole_record_kernel():
 
 
 def test_open_loop_estimates_equal_rls():
-    from fdi_repro.diagnosis import open_loop_estimates
+    from fdi_repro.schemes.paper.nominal import open_loop_estimates
 
     rec = simulate(LoopConfig(duration=200.0), [1, 2])
     cfg = DiagnosisConfig()
@@ -179,7 +181,7 @@ def test_numba_cache_dir_works_with_a_read_only_package(tmp_path):
     cache = tmp_path / "cache"
     env = dict(os.environ, PYTHONPATH=str(pkg), NUMBA_CACHE_DIR=str(cache))
     code = (
-        "from fdi_repro.simulation import simulate, LoopConfig; "
+        "from fdi_repro.loop.simulation import simulate, LoopConfig; "
         "print(simulate(LoopConfig(duration=5.0), [0]).y.shape)"
     )
     try:
@@ -198,6 +200,73 @@ def test_numba_cache_dir_works_with_a_read_only_package(tmp_path):
     finally:
         for p in [pkg, *pkg.rglob("*")]:
             p.chmod(0o755 if p.is_dir() else 0o644)
+
+
+STALE_PROBE = """
+import sys
+
+import numpy as np
+from fdi_repro.loop.simulation import LoopConfig, SimRecord
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.schemes.paper.nominal import open_loop_estimates
+
+K = 120
+gen = np.random.default_rng(0)
+r = 0.5 + 0.1 * gen.standard_normal((1, K))
+y = np.convolve(r[0], [0.0, 0.3, 0.2], "full")[:K][None] + 0.01 * gen.standard_normal((1, K))
+rec = SimRecord(
+    t=np.arange(K) * 1.0, r=r, y=y, u=r.copy(), x=np.zeros((1, K, 2)),
+    fault=np.zeros((1, K), np.int8), configs=(LoopConfig(),), seeds=(0,),
+)
+np.save(sys.argv[1], open_loop_estimates(rec, DiagnosisConfig()))
+"""
+
+
+@pytest.mark.parametrize("where", ["package", "NUMBA_CACHE_DIR"])
+def test_an_edited_callee_recompiles_its_callers(tmp_path, where):
+    """numba checks a cached kernel against its own file only: ``online_series`` (online.py)
+    compiles ``_rls_update`` (rls.py) into its machine code.  After ``rls.py`` changes, a fresh
+    process must run the edited update (the engine's cache guard drops the stale files)."""
+    pkg = tmp_path / "site"
+    shutil.copytree(
+        Path(__file__).parents[1] / "fdi_repro",
+        pkg / "fdi_repro",
+        ignore=shutil.ignore_patterns("__pycache__"),
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "NUMBA_DISABLE_JIT")}
+    env["PYTHONPATH"] = str(pkg)
+    cache = tmp_path / "cache"
+    if where == "NUMBA_CACHE_DIR":
+        env["NUMBA_CACHE_DIR"] = str(cache)
+    probe = tmp_path / "probe.py"
+    probe.write_text(STALE_PROBE)
+
+    def estimates(name, **extra):
+        subprocess.run(
+            [sys.executable, str(probe), str(tmp_path / name)],
+            env={**env, **extra},
+            check=True,
+            cwd=tmp_path,
+            capture_output=True,
+        )
+        return np.load(tmp_path / name)
+
+    before = estimates("before.npy")
+    compiled = [*(pkg / "fdi_repro").rglob("*.nbi"), *cache.rglob("*.nbi")]
+    assert any(p.name.startswith("online.online_series") for p in compiled)
+    callee = pkg / "fdi_repro" / "_engine" / "rls.py"
+    text = callee.read_text()
+    assert text.count("gain = (y - pt) * inv_den") == 1
+    callee.write_text(text.replace("gain = (y - pt) * inv_den", "gain = 0.5 * (y - pt) * inv_den"))
+    after = estimates("after.npy")
+    python = estimates("python.npy", NUMBA_DISABLE_JIT="1")  # the edited source, interpreted
+    assert not np.allclose(after, before)
+    np.testing.assert_allclose(after, python, rtol=1e-9, atol=1e-12)
+    if where == "NUMBA_CACHE_DIR":
+        assert len(list(cache.glob("_engine_*/fdi-repro-engine.stamp"))) == 1
+        assert not any((pkg / "fdi_repro").rglob("*.nbi"))
+    else:
+        assert (pkg / "fdi_repro" / "_engine" / "__pycache__" / "fdi-repro-engine.stamp").is_file()
 
 
 @pytest.mark.parametrize(
@@ -265,7 +334,7 @@ def test_the_sampling_period_is_given_once():
 def test_threshold_as_a_number_or_a_callable(s):
     from dataclasses import replace
 
-    from fdi_repro.diagnosis import threshold
+    from fdi_repro.schemes.paper.nominal import threshold
 
     a, n = s.nominal.pca.n_components, s.nominal.samples.shape[0]
     assert threshold(replace(s.diagnosis, threshold=20.0), a, n) == 20.0
@@ -291,18 +360,23 @@ def test_threshold_as_a_number_or_a_callable(s):
 
 
 ONE_SIGNATURE = """
+import importlib
+import pkgutil
+
 import numba
-from fdi_repro import kernels
-from fdi_repro.experiments import run_experiments, setup
-from fdi_repro.results import reproduce
+from fdi_repro import _engine
+from fdi_repro.studies.experiments import run_experiments, setup
+from fdi_repro.studies.results import reproduce
 
 s = setup()
 run_experiments(["F1a", "F1b"], [7, 7], s)
 reproduce(7, seeds=())
-for name in dir(kernels):
-    f = getattr(kernels, name)
-    if isinstance(f, numba.core.registry.CPUDispatcher) and len(f.signatures) > 1:
-        print(name, len(f.signatures))
+for info in pkgutil.iter_modules(_engine.__path__):
+    module = importlib.import_module(f"fdi_repro._engine.{info.name}")
+    for name in dir(module):
+        f = getattr(module, name)
+        if isinstance(f, numba.core.registry.CPUDispatcher) and len(f.signatures) > 1:
+            print(info.name, name, len(f.signatures))
 """
 
 

@@ -1,4 +1,4 @@
-"""How Omega is obtained (fdi_repro.influence): the named readings, the exact asymptotic LS
+"""How Omega is obtained (fdi_repro.isolate.influence): the named readings, the exact asymptotic LS
 projection of the linear loop against long simulated records, and the RLS steady states."""
 
 from dataclasses import replace
@@ -6,9 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from fdi_repro.arx import ARXOrder, fit_arx
-from fdi_repro.experiments import setup
-from fdi_repro.influence import (
+from fdi_repro.ident.arx import ARXOrder, fit_arx
+from fdi_repro.isolate.influence import (
     INFLUENCE_READINGS,
     InfluenceSpec,
     asymptotic_influence,
@@ -18,7 +17,8 @@ from fdi_repro.influence import (
     influence_study,
     rls_steady_influence,
 )
-from fdi_repro.simulation import LoopConfig, simulate
+from fdi_repro.loop.simulation import LoopConfig, simulate
+from fdi_repro.studies.experiments import setup
 
 # a low operating point keeps the actuator far from its limits: the simulated loop is linear
 LINEAR = LoopConfig(reference=0.25)

@@ -1,5 +1,6 @@
-"""Tests of the Monte Carlo evaluation (fdi_repro.montecarlo, mcsummary, mcplots, variants,
-scenarios, signalpca) on a tiny Monte Carlo (4 runs x 2 scenarios, full 1200 s)."""
+"""Tests of the Monte Carlo evaluation (fdi_repro.studies.montecarlo and summary,
+fdi_repro.figures.montecarlo, fdi_repro.schemes.variants and signalpca, fdi_repro.loop.scenarios)
+on a tiny Monte Carlo (4 runs x 2 scenarios, full 1200 s)."""
 
 import csv
 import json
@@ -10,18 +11,19 @@ import pytest
 from scipy import stats
 
 from fdi_repro import cli
-from fdi_repro import metrics as M
-from fdi_repro import montecarlo as mc
-from fdi_repro.detection import window_centroids
-from fdi_repro.diagnosis import NominalModel, online_arx
-from fdi_repro.experiments import experiment_config, run_experiments, summarize
-from fdi_repro.mcplots import write_outputs
-from fdi_repro.mcsummary import summarize_table
-from fdi_repro.pca import q_limit_jackson_mudholkar
-from fdi_repro.scenarios import DEFAULT_SCENARIOS, parse_scenario, run_seed
-from fdi_repro.signalpca import lagged_signals
-from fdi_repro.simulation import simulate
-from fdi_repro.variants import VARIANTS, Variant, check_variants
+from fdi_repro.detect.limits import q_limit_jackson_mudholkar
+from fdi_repro.detect.window import window_centroids
+from fdi_repro.figures.montecarlo import write_outputs
+from fdi_repro.loop.scenarios import DEFAULT_SCENARIOS, parse_scenario, run_seed
+from fdi_repro.loop.simulation import simulate
+from fdi_repro.schemes.paper.nominal import NominalModel
+from fdi_repro.schemes.paper.online import online_arx
+from fdi_repro.schemes.signalpca import lagged_signals
+from fdi_repro.schemes.variants import VARIANTS, Variant, check_variants
+from fdi_repro.studies import metrics as M
+from fdi_repro.studies import montecarlo as mc
+from fdi_repro.studies.experiments import experiment_config, run_experiments, summarize
+from fdi_repro.studies.summary import summarize_table
 
 SEED = 3
 N = 4
@@ -303,7 +305,7 @@ def test_outputs_and_cli(result, tmp_path, capsys):
 
 
 def test_an_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
-    import fdi_repro.mcsummary as ms
+    import fdi_repro.studies.summary as ms
 
     def boom(*a, **k):
         raise KeyboardInterrupt
@@ -367,9 +369,10 @@ def test_run_montecarlo_bad_arguments(plan):
 
 def test_structured_and_settled_arming_variants_equal_their_direct_runs(seeds):
     """The Monte Carlo's structured and settled-arming rows are those of the schemes run
-    directly (fdi_repro.structured.run_structured, fdi_repro.arming.run_paper_settled)."""
-    from fdi_repro.arming import run_paper_settled
-    from fdi_repro.structured import run_structured
+    directly (fdi_repro.schemes.structured.run_structured,
+    fdi_repro.schemes.settled.run_paper_settled)."""
+    from fdi_repro.schemes.settled import run_paper_settled
+    from fdi_repro.schemes.structured import run_structured
 
     plan = mc.build_plan(["nominal", "R*1.5", "J*1.5"], ["structured", "settled-arming"], roc=False)
     r = mc.run_montecarlo(N, plan=plan, seed=SEED)
@@ -407,7 +410,7 @@ def test_a_dying_worker_raises_instead_of_hanging(tmp_path):
 
     script = tmp_path / "unguarded.py"
     script.write_text(
-        "from fdi_repro import montecarlo as mc\n"
+        "from fdi_repro.studies import montecarlo as mc\n"
         "mc.run_montecarlo(2, scenarios=['nominal'], variants=['paper'], workers=2, chunk_size=1,\n"
         "                  progress=False)\n"
     )

@@ -23,9 +23,9 @@ from _golden import (
     relative_deviation,
 )
 
-from fdi_repro import experiments as ex
-from fdi_repro import simulation
-from fdi_repro.diagnosis import DiagnosisConfig
+from fdi_repro.loop import simulation
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.studies import experiments as ex
 
 
 @pytest.fixture(scope="module")
