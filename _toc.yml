@@ -36,10 +36,13 @@ chapters:
         sections:
           - file: book/api/loop/plant
           - file: book/api/loop/controller
+          - file: book/api/loop/discrete
+          - file: book/api/loop/record
           - file: book/api/loop/simulation
           - file: book/api/loop/tuning
           - file: book/api/loop/linear
           - file: book/api/loop/scenarios
+          - file: book/api/loop/suites
       - file: book/api/ident
         sections:
           - file: book/api/ident/arx

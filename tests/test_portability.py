@@ -23,7 +23,7 @@ from _golden import (
     relative_deviation,
 )
 
-from fdi_repro.loop import simulation
+from fdi_repro.loop import discrete, simulation
 from fdi_repro.schemes.paper.config import DiagnosisConfig
 from fdi_repro.studies import experiments as ex
 
@@ -35,19 +35,20 @@ def ref():
 
 @contextlib.contextmanager
 def moved_by_one_ulp(direction: int):
-    """Every ``(Ad, Bd)`` of the simulator moved one ulp towards ``direction * inf``."""
-    original = simulation.plant_zoh
+    """Every ``(Ad, Bd)`` of the simulator (:mod:`fdi_repro.loop.discrete`) moved one ulp
+    towards ``direction * inf``."""
+    original = discrete.plant_zoh
 
     def moved(plant, Ts):
         return tuple(np.nextafter(m, direction * np.inf) for m in original(plant, Ts))
 
-    simulation._cached_plan.cache_clear()
-    simulation.plant_zoh = moved
+    discrete._cached_plan.cache_clear()
+    discrete.plant_zoh = moved
     try:
         yield
     finally:
-        simulation.plant_zoh = original
-        simulation._cached_plan.cache_clear()
+        discrete.plant_zoh = original
+        discrete._cached_plan.cache_clear()
 
 
 @pytest.mark.parametrize("direction", [1, -1], ids=["up", "down"])

@@ -6,6 +6,8 @@ and the step-wise PI of :class:`~fdi_repro.loop.controller.PIController` (:func:
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import prange
 
@@ -73,14 +75,19 @@ def simulate_loop(
     relay_h: float,
     relay_eps: float,
     delay: int,
+    load: FloatArray,
+    Ed: FloatArray,
+    q_step: float,
     y_out: FloatArray,
     u_out: FloatArray,
     x_out: FloatArray,
 ) -> None:
     """Hybrid closed loop of paper Fig. 1 for ``N`` runs (simulation.py).
 
-    Per sample ``k``: ``y = Ks (C x) + v``; ``u = law(r - y)``; the motor sees ``u(k - d)``
-    over the next period (ring buffer of ``d + 1`` outputs, filled with ``u0`` at start).
+    Per sample ``k``: ``y = Ks (C x) + v``; ``u = law(r - y)``, quantised by the D/A when
+    ``q_step > 0``; the motor sees ``u(k - d)`` over the next period (ring buffer of ``d + 1``
+    outputs, filled with ``u0`` at start) and the load disturbance ``load(k)``:
+    ``x(k+1) = Ad x(k) + Bd u(k - d) + Ed load(k)``.
 
     Parameters
     ----------
@@ -92,6 +99,12 @@ def simulate_loop(
     Ad : (N, S, nx, nx); Bd, C : (N, S, nx); Ks, Kp, ki, kt : (N, S).
     law : int, a ``LAW_*`` code.  relay_h, relay_eps : relay amplitude and hysteresis.
     delay : int, loop delay ``d`` [samples].
+    load : (N, K) load disturbance held over each period (0: none; the ``Ed`` term is then
+        skipped, so a run without load is bit-identical to the loop without the input).
+    Ed : (N, S, nx) ZOH input vector of the load disturbance.
+    q_step : float, D/A step on ``[u_min, u_max]`` (0: ideal D/A).  The motor receives, and
+        ``u_out`` holds, ``u_min + round((u - u_min) / q_step) q_step``; the controller's own
+        state (integrator, anti-windup, relay) uses its unquantised output.
     y_out, u_out : (N, K) and x_out : (N, K, nx), written.
     """
     N, K = r.shape
@@ -109,15 +122,17 @@ def simulate_loop(
         A = Ad[i, 0]
         Bv = Bd[i, 0]
         Cv = C[i, 0]
+        Ev = Ed[i, 0]
         ks, kp, kI, kT = Ks[i, 0], Kp[i, 0], ki[i, 0], kt[i, 0]
         nxt = seg_k[i, 1] if S > 1 else K + 1
-        w = 0  # ring slot of u(k); the oldest, u(k - d), is the next one
+        slot = 0  # ring slot of u(k); the oldest, u(k - d), is the next one
         for k in range(K):
             if k >= nxt:
                 j += 1
                 A = Ad[i, j]
                 Bv = Bd[i, j]
                 Cv = C[i, j]
+                Ev = Ed[i, j]
                 ks, kp, kI, kT = Ks[i, j], Kp[i, j], ki[i, j], kt[i, j]
                 nxt = seg_k[i, j + 1] if j + 1 < S else K + 1
             cx = 0.0
@@ -134,12 +149,19 @@ def simulate_loop(
                 u = min(max(u0[i] + relay_h * s, u_min), u_max)
             else:
                 u, integ = _pi_update(e, integ, kp, kI, kT, u_min, u_max, law)
-            buf[w] = u
-            w = w + 1 if w + 1 < nb else 0
-            ua = buf[w]
+            if q_step > 0.0:
+                u = min(u_min + math.floor((u - u_min) / q_step + 0.5) * q_step, u_max)
+            buf[slot] = u
+            slot = slot + 1 if slot + 1 < nb else 0
+            ua = buf[slot]
             _plant_update(x, A, Bv, ua, xn)
-            for a in range(nx):
-                x[a] = xn[a]
+            wk = load[i, k]
+            if wk != 0.0:
+                for a in range(nx):
+                    x[a] = xn[a] + Ev[a] * wk
+            else:
+                for a in range(nx):
+                    x[a] = xn[a]
             y_out[i, k] = y
             u_out[i, k] = u
 
@@ -147,19 +169,20 @@ def simulate_loop(
 @_kernel()
 def draw_noise(
     gen: np.random.Generator,
-    r0: float,
+    r0: FloatArray,
     sd_r: float,
     sd_v: float,
     r_out: FloatArray,
     v_out: FloatArray,
 ) -> None:
     """Dither then sensor noise of one run from its generator: ``r = r0 + sd_r z1``,
-    ``v = sd_v z2`` with ``z1, z2`` the generator's next ``2 K`` standard normals (the same
-    stream and values as ``gen.standard_normal(K)`` twice in numpy)."""
+    ``v = sd_v z2`` with ``r0`` (K,) the reference level at each sample and ``z1, z2`` the
+    generator's next ``2 K`` standard normals (the same stream and values as
+    ``gen.standard_normal(K)`` twice in numpy)."""
     K: int = r_out.shape[0]
     z = gen.standard_normal(K)
     for k in range(K):
-        r_out[k] = r0 + sd_r * z[k]
+        r_out[k] = r0[k] + sd_r * z[k]
     z = gen.standard_normal(K)
     for k in range(K):
         v_out[k] = sd_v * z[k]

@@ -32,6 +32,7 @@ __all__ = [
     "zoh",
     "motor_zoh",
     "plant_zoh",
+    "plant_disturbance_zoh",
     "check_plant",
 ]
 
@@ -55,8 +56,10 @@ class Plant(Protocol):
 
     The loop measures ``sensor_gain * y_phys`` and drives the plant with ``actuator_gain * u``;
     the simulator discretises ``state_space()`` exactly (:func:`plant_zoh`) at every parameter
-    change.  :class:`DCMotor` is the paper's plant; the book's closed-loop chapter builds a
-    second one in an exercise.
+    change.  A plant may also offer ``disturbance_input()``, the vector ``E (n,)`` of a load
+    disturbance ``w`` in ``dx/dt = A x + B u_a + E w`` (:meth:`DCMotor.disturbance_input`);
+    only a plant that has it accepts a load (``LoopConfig.load_torque``).  :class:`DCMotor` is
+    the paper's plant; the book's closed-loop chapter builds a second one in an exercise.
     """
 
     @property
@@ -141,10 +144,21 @@ class DCMotor:
             raise ValueError(f"name must be one of {MOTOR_PARAMETERS}, got {name!r}")
         return replace(self, **{name: getattr(self, name) * check_positive(factor, "factor")})
 
+    def disturbance_input(self) -> np.ndarray:
+        """Input vector ``E`` (2,) of a load torque ``T_L`` [N m]: ``J domega/dt = Km i - Kf
+        omega - T_L``, so ``dx/dt = A x + B u_a + E T_L`` with ``E = [0, -1/J]``."""
+        return np.array([0.0, -1.0 / self.J])
+
     @property
     def dc_gain(self) -> float:
         """Static gain of eq. (15), omega/u_a at s = 0 [rad/(V s)]."""
         return self.Km / (self.R * self.Kf + self.Km * self.Kb)
+
+    @property
+    def load_dc_gain(self) -> float:
+        """Static gain from the load torque to the speed, omega/T_L at s = 0 [rad/(N m s)]:
+        ``-R / (R Kf + Km Kb)`` (a load slows the motor)."""
+        return -self.R / (self.R * self.Kf + self.Km * self.Kb)
 
 
 def motor_tf(motor: DCMotor) -> control.TransferFunction:
@@ -190,6 +204,45 @@ def zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray
     M[:n, n] = B
     E = scipy.linalg.expm(M * Ts)
     return E[:n, :n], E[:n, n]
+
+
+def _disturbance_zoh(plant: Plant, Ts: float) -> np.ndarray:
+    A = np.asarray(plant.state_space()[0], dtype=float)
+    E = getattr(plant, "disturbance_input", None)
+    if E is None:
+        raise ValueError(
+            f"motor: {type(plant).__name__} has no disturbance_input(): it takes no load "
+            "(give load_torque=() or a plant with a load input)"
+        )
+    Ev = np.asarray(E(), dtype=float)
+    if Ev.shape != (A.shape[0],) or not np.all(np.isfinite(Ev)):
+        raise ValueError(
+            f"motor.disturbance_input() must return a finite vector of shape ({A.shape[0]},), "
+            f"got {Ev.shape}"
+        )
+    return zoh(A, Ev, Ts)[1]
+
+
+@lru_cache(maxsize=4096)
+def _cached_disturbance_zoh(plant: Plant, Ts: float) -> np.ndarray:
+    Ed = _disturbance_zoh(plant, Ts)
+    Ed.setflags(write=False)
+    return Ed
+
+
+def plant_disturbance_zoh(plant: Plant, Ts: float) -> np.ndarray:
+    """Exact ZOH input vector ``Ed`` (n,) of a load disturbance held over each period,
+    ``x(k+1) = Ad x(k) + Bd u_a(k) + Ed w(k)`` (read-only, memoised like :func:`plant_zoh`).
+
+    Raises
+    ------
+    ValueError
+        Naming ``motor`` when the plant has no ``disturbance_input()`` or a malformed one.
+    """
+    try:
+        return _cached_disturbance_zoh(plant, float(Ts))  # type: ignore[arg-type]
+    except TypeError:  # an unhashable user plant: no memo
+        return _disturbance_zoh(plant, float(Ts))
 
 
 def motor_zoh(motor: DCMotor, Ts: float) -> tuple[np.ndarray, np.ndarray]:

@@ -2,15 +2,23 @@
 
 The loop, per sample ``k`` (period ``Ts``), in normalised units::
 
-    r(k) = r0 + dither(k)                      dither ~ N(0, dither_var)   (III.B: 1e-4)
+    r(k) = r0(k) + dither(k)                   dither ~ N(0, dither_var)   (III.B: 1e-4)
     y(k) = Ks * omega(k Ts) + v(k)             v ~ N(0, noise_var)         (III.B: 1e-7, Ks = 4)
-    u(k) = PI(r(k) - y(k))                     saturated to [0, 1], anti-windup (controller.py)
+    u(k) = Q(PI(r(k) - y(k)))                  saturated to [0, 1], anti-windup (controller.py)
     u_a(t) = Ka * u(k - d)  for  k Ts <= t < (k+1) Ts   (D/A zero-order hold, loop delay d)
 
 The continuous motor (eq. 15, physical state ``[i_a, omega]``) is advanced over each period with
 its exact zero-order-hold model, so the samples equal those of a continuous-time simulation
 (Simulink's hybrid model in III.C) to rounding error; a parameter fault switches the continuous
 model at a sample instant and the current and speed carry over.
+
+Beyond the paper, and bit-identical to it when unused: reference steps (``r0(k)``,
+:attr:`LoopConfig.reference_steps`; the paper's ``r0`` is constant), a load disturbance entering
+the plant beside ``u_a`` (:attr:`LoopConfig.load_torque`, the DC motor's load torque) and a
+D/A quantiser ``Q`` of ``2**da_bits`` levels (:attr:`LoopConfig.da_bits`; the paper's D/A is
+ideal).  The discretised coefficients of a configuration, and the checks that refuse one that
+cannot be simulated, are in :mod:`fdi_repro.loop.discrete`; the record in
+:mod:`fdi_repro.loop.record`.
 
 The loop transport delay ``d`` (samples) is not in eq. (15); see :mod:`fdi_repro.studies.loopdelay`
 for the evidence behind the default ``d = 5`` (pure delay of the closed loop r -> y of ``d + 1 = 6``
@@ -24,9 +32,9 @@ whether it is simulated alone or in a batch.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
@@ -35,18 +43,18 @@ from numpy.typing import NDArray
 from .._engine import loop as _loop
 from .._validate import check_int, check_positive
 from .controller import ANTIWINDUP_SCHEMES, PIController, RelayLaw
-from .plant import MOTOR_PARAMETERS, DCMotor, Plant, check_plant, plant_zoh
+from .discrete import n_states, run_plan
+from .discrete import steady_state as steady_state  # re-exported: its home before discrete.py
+from .plant import MOTOR_PARAMETERS, DCMotor, Plant, check_plant
+from .record import Seed, SimRecord
 
 __all__ = [
     "FAULT_PARAMETERS",
     "LOOP_PARAMETERS",
     "Fault",
     "LoopConfig",
-    "SimRecord",
     "simulate",
-    "steady_state",
     "make_generators",
-    "Seed",
 ]
 
 #: Loop parameters that are not plant parameters but may still be faulted.
@@ -54,13 +62,12 @@ LOOP_PARAMETERS = ("Kp", "Ti", "sensor_gain", "actuator_gain")
 #: Every parameter a :class:`Fault` (or an influence vector) may target in the paper's loop
 #: (another plant brings its own ``parameter_names``, see :attr:`LoopConfig.fault_parameters`).
 FAULT_PARAMETERS = MOTOR_PARAMETERS + LOOP_PARAMETERS
-#: What seeds one run's noise: a non-negative integer or a numpy Generator.
-Seed = int | np.integer[Any] | np.random.Generator
 
 
 @dataclass(frozen=True)
 class Fault:
-    """A parametric fault: a multiplicative change of one parameter, abrupt or as a ramp.
+    """A parametric fault: a multiplicative change of one parameter, abrupt or as a ramp,
+    permanent or intermittent.
 
     Parameters
     ----------
@@ -76,12 +83,17 @@ class Fault:
         Duration [s] of a linear drift from the nominal to the final value (0: abrupt, the
         paper's faults).  Over the ``n = ceil(ramp / Ts)`` samples from ``k0`` the multiplier is
         ``1 + (factor - 1) (k - k0 + 1) / n``.
+    end : float or None
+        End of an intermittent fault [s]: from the first sample instant ``k1 Ts >= end`` the
+        parameter is back at its nominal value (a drift not finished by then is cut short).
+        None: the fault is permanent.
     """
 
     parameter: str
     factor: float
     time: float
     ramp: float = 0.0
+    end: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.parameter, str) or not self.parameter:
@@ -89,15 +101,23 @@ class Fault:
         object.__setattr__(self, "factor", check_positive(self.factor, "factor"))
         object.__setattr__(self, "time", check_positive(self.time, "time", allow_zero=True))
         object.__setattr__(self, "ramp", check_positive(self.ramp, "ramp", allow_zero=True))
+        if self.end is not None:
+            end = check_positive(self.end, "end")
+            if end <= self.time:
+                raise ValueError(
+                    f"end must be after the fault time {self.time:g} s, got {self.end!r}"
+                )
+            object.__setattr__(self, "end", end)
 
     @property
     def sign(self) -> int:
         """+1 for an increase, -1 for a decrease, 0 for a factor of exactly 1."""
         return int(np.sign(self.factor - 1.0))
 
-    def multiplier(self, k: int, k0: int, Ts: float) -> float:
-        """Multiplier of the nominal value at sample ``k`` for a fault starting at ``k0``."""
-        if k < k0:
+    def multiplier(self, k: int, k0: int, Ts: float, k1: int | None = None) -> float:
+        """Multiplier of the nominal value at sample ``k`` for a fault acting on samples
+        ``k0 <= k < k1`` (``k1`` None: to the end of the run)."""
+        if k < k0 or (k1 is not None and k >= k1):
             return 1.0
         n = int(math.ceil(self.ramp / Ts - 1e-9))
         if n <= 0 or k - k0 + 1 >= n:
@@ -140,6 +160,21 @@ class LoopConfig:
     initial : {"steady", "rest"}
         Start at the operating-point equilibrium ("the system is working in steady-state",
         II.D) or with the motor at rest and the integrator empty.
+    reference_steps : tuple of (float, float)
+        Reference changes ``(time [s], new level)``: from the first sample at or after ``time``
+        the reference (before dither) is the new level.  Empty (the paper's): ``reference``
+        throughout.  The steady start is that of ``reference``.
+    load_torque : tuple of (float, float)
+        Load disturbance ``(time [s], level)``, piecewise constant from each time on (0 before
+        the first), held over each period: for the DC motor a load torque ``T_L`` [N m] in
+        ``J domega/dt = Km i - Kf omega - T_L`` (:meth:`fdi_repro.loop.plant.DCMotor.
+        disturbance_input`).  Not a parametric fault.  A level at time 0 is part of the steady
+        start.  Empty (the paper's): no load.
+    da_bits : int or None
+        Resolution of the D/A converter on the actuator range ``[u_min, u_max]``
+        (``2**da_bits`` levels, 1 to 52 bits): the motor receives, and the record holds, the
+        quantised controller output; the controller's own state is not quantised.  None (the
+        paper's): an ideal D/A.
     """
 
     motor: Plant = field(default_factory=DCMotor)
@@ -154,6 +189,9 @@ class LoopConfig:
     delay: int = 5
     faults: tuple[Fault, ...] = ()
     initial: Literal["steady", "rest"] = "steady"
+    reference_steps: tuple[tuple[float, float], ...] = ()
+    load_torque: tuple[tuple[float, float], ...] = ()
+    da_bits: int | None = None
 
     def __post_init__(self) -> None:
         check_plant(self.motor, "motor")
@@ -167,14 +205,10 @@ class LoopConfig:
             object.__setattr__(
                 self, name, check_positive(getattr(self, name), name, allow_zero=True)
             )
-        if (
-            isinstance(self.reference, bool)
-            or not isinstance(self.reference, (int, float, np.floating))
-            or not np.isfinite(self.reference)
-        ):
-            raise ValueError(f"reference must be a finite number, got {self.reference!r}")
-        object.__setattr__(self, "reference", float(self.reference))
+        object.__setattr__(self, "reference", _finite(self.reference, "reference"))
         object.__setattr__(self, "delay", check_int(self.delay, "delay", minimum=0))
+        if isinstance(self.faults, Fault) or not isinstance(self.faults, (tuple, list)):
+            raise ValueError(f"faults must be a sequence of Fault, got {self.faults!r}")
         faults = tuple(self.faults)
         if not all(isinstance(f, Fault) for f in faults):
             raise ValueError("faults must be a sequence of Fault")
@@ -185,8 +219,22 @@ class LoopConfig:
         object.__setattr__(self, "faults", faults)
         if self.initial not in ("steady", "rest"):
             raise ValueError(f"initial must be 'steady' or 'rest', got {self.initial!r}")
+        for name in ("reference_steps", "load_torque"):
+            object.__setattr__(self, name, _schedule(getattr(self, name), name))
+        if self.da_bits is not None:
+            bits = check_int(self.da_bits, "da_bits", minimum=1)
+            if bits > 52:  # below the resolution of a double on [0, 1]: an ideal D/A
+                raise ValueError(f"da_bits must be <= 52 (or None: ideal), got {bits}")
+            object.__setattr__(self, "da_bits", bits)
         if self.n_samples < 2:
             raise ValueError(f"duration must cover at least 2 samples of Ts, got {self.duration!r}")
+        for f in faults:
+            k1 = self.end_step(f)
+            if k1 is not None and k1 <= self.fault_step(f):
+                raise ValueError(
+                    f"faults: the {f.parameter} fault from {f.time:g} s ends at {f.end:g} s, "
+                    f"before its first sample acts (Ts = {self.Ts:g} s)"
+                )
 
     @property
     def plant(self) -> Plant:
@@ -203,9 +251,35 @@ class LoopConfig:
         """Number of samples ``K = round(duration / Ts)``."""
         return int(round(self.duration / self.Ts))
 
+    def step(self, time: float) -> int:
+        """First sample ``k`` with ``k Ts >= time`` (the instant an event at ``time`` acts)."""
+        return int(math.ceil(time / self.Ts - 1e-9))
+
     def fault_step(self, fault: Fault) -> int:
         """Sample index at which ``fault`` takes effect (first ``k`` with ``k Ts >= time``)."""
-        return int(math.ceil(fault.time / self.Ts - 1e-9))
+        return self.step(fault.time)
+
+    def end_step(self, fault: Fault) -> int | None:
+        """First sample at which an intermittent ``fault`` no longer acts (None: permanent)."""
+        return None if fault.end is None else self.step(fault.end)
+
+    def in_force(self, fault: Fault, k: int) -> bool:
+        """Whether ``fault`` acts at sample ``k`` (from its step, before its end step)."""
+        k1 = self.end_step(fault)
+        return self.fault_step(fault) <= k and (k1 is None or k < k1)
+
+    def late_events(self) -> tuple[str, ...]:
+        """The faults, reference steps and load levels scheduled at or after the end of the
+        run (they never act), described; empty when every event happens inside the run."""
+        K = self.n_samples
+        out = [
+            f"the {f.parameter} fault at {f.time:g} s"
+            for f in self.faults
+            if self.fault_step(f) >= K
+        ]
+        for name, sched in (("reference step", self.reference_steps), ("load", self.load_torque)):
+            out += [f"the {name} at {t:g} s" for t, _ in sched if self.step(t) >= K]
+        return tuple(out)
 
     def value(self, name: str) -> float:
         """Nominal value of a parameter named in :attr:`fault_parameters`."""
@@ -230,23 +304,32 @@ class LoopConfig:
         raise ValueError(f"name must be one of {self.fault_parameters}, got {name!r}")
 
     def with_fault(
-        self, parameter: str, factor: float, time: float, ramp: float = 0.0
+        self,
+        parameter: str,
+        factor: float,
+        time: float,
+        ramp: float = 0.0,
+        end: float | None = None,
     ) -> LoopConfig:
         """Copy with one more fault in the schedule."""
-        return replace(self, faults=self.faults + (Fault(parameter, factor, time, ramp),))
+        return replace(self, faults=self.faults + (Fault(parameter, factor, time, ramp, end),))
 
     def nominal(self) -> LoopConfig:
         """Copy with the fault schedule emptied."""
         return replace(self, faults=())
 
     def change_steps(self) -> tuple[int, ...]:
-        """Samples ``< K`` at which some parameter changes (each sample of a ramp)."""
+        """Samples ``< K`` at which some parameter changes (each sample of a ramp, the end of
+        an intermittent fault)."""
         steps: set[int] = set()
         K = self.n_samples
         for f in self.faults:
-            k0 = self.fault_step(f)
+            k0, k1 = self.fault_step(f), self.end_step(f)
             n = max(1, int(math.ceil(f.ramp / self.Ts - 1e-9)))
-            steps.update(k for k in range(k0, k0 + n) if k < K)
+            stop = min(k0 + n, K) if k1 is None else min(k0 + n, k1, K)
+            steps.update(range(k0, stop))
+            if k1 is not None and k1 < K:
+                steps.add(k1)
         return tuple(sorted(steps))
 
     def multipliers(self, k: int) -> tuple[tuple[str, float], ...]:
@@ -254,7 +337,7 @@ class LoopConfig:
         faults on the same parameter), sorted by name."""
         out: dict[str, float] = {}
         for f in self.faults:
-            m = f.multiplier(k, self.fault_step(f), self.Ts)
+            m = f.multiplier(k, self.fault_step(f), self.Ts, self.end_step(f))
             if m != 1.0:
                 out[f.parameter] = out.get(f.parameter, 1.0) * m
         return tuple(sorted(out.items()))
@@ -266,86 +349,70 @@ class LoopConfig:
             cfg = cfg.scaled(name, m)
         return cfg
 
+    def fault_signal(self) -> NDArray[np.int8]:
+        """True fault signal (K,) of :attr:`SimRecord.fault`: at each sample the sign of the
+        fault in force, 0 when none is; with several in force (a joint fault, or a second fault
+        while the first still acts) the sign of the one that started first (schedule order
+        between faults starting at one sample)."""
+        K = self.n_samples
+        out = np.zeros(K, dtype=np.int8)
+        order = sorted(range(len(self.faults)), key=lambda i: (self.fault_step(self.faults[i]), i))
+        for i in reversed(order):  # the earliest painted last: it wins where several act
+            f = self.faults[i]
+            k1 = self.end_step(f)
+            out[min(self.fault_step(f), K) : K if k1 is None else min(k1, K)] = f.sign
+        return out
 
-@dataclass(frozen=True)
-class SimRecord:
-    """Result of :func:`simulate` for ``N`` runs of ``K`` samples.
+    def reference_profile(self) -> NDArray[np.float64]:
+        """Reference level before dither at every sample (K,): ``reference``, then each step's
+        level from its sample on."""
+        K = self.n_samples
+        out = np.full(K, self.reference)
+        for t, level in self.reference_steps:
+            out[min(self.step(t), K) :] = level
+        return out
 
-    Attributes
-    ----------
-    t : ndarray, shape (K,)
-        Sample instants ``k Ts`` [s].
-    r, y, u : ndarray, shape (N, K)
-        Reference (with dither), measured output (with noise), controller output.
-    x : ndarray, shape (N, K, nx)
-        Physical plant state at the sample instants (``[i_a, omega]`` for the DC motor).
-    fault : ndarray of int8, shape (N, K)
-        True fault signal: 0 before the (first) fault, then its sign (+1 increase, -1 decrease).
-    configs : tuple of LoopConfig
-        Configuration of each run.
-    seeds : tuple of int or numpy.random.Generator
-        The seed or generator each run was given.
-    """
+    def load_profile(self) -> NDArray[np.float64]:
+        """Load disturbance at every sample (K,): 0, then each level from its sample on."""
+        K = self.n_samples
+        out = np.zeros(K)
+        for t, level in self.load_torque:
+            out[min(self.step(t), K) :] = level
+        return out
 
-    t: np.ndarray
-    r: np.ndarray
-    y: np.ndarray
-    u: np.ndarray
-    x: np.ndarray
-    fault: np.ndarray
-    configs: tuple[LoopConfig, ...]
-    seeds: tuple[Seed, ...]
 
-    @property
-    def n_runs(self) -> int:
-        return self.y.shape[0]
+def _finite(value: object, name: str) -> float:
+    """``value`` as a finite float (a bool refused), else ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if not np.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return float(value)
 
-    @property
-    def Ts(self) -> float:
-        return self.configs[0].Ts
 
-    def run(self, i: int) -> SimRecord:
-        """The single-run record of run ``i`` (arrays keep a leading axis of length 1)."""
-        return self.select([i])
-
-    def select(self, runs: Sequence[int]) -> SimRecord:
-        """The record of the runs ``runs`` (indices into this batch), in that order."""
-        idx = np.asarray(runs, dtype=np.int64)
-        if idx.ndim != 1 or np.any((idx < -self.n_runs) | (idx >= self.n_runs)):
-            raise ValueError(f"runs must be a sequence of run indices below {self.n_runs}")
-        return replace(
-            self,
-            r=self.r[idx],
-            y=self.y[idx],
-            u=self.u[idx],
-            x=self.x[idx],
-            fault=self.fault[idx],
-            configs=tuple(self.configs[j] for j in idx),
-            seeds=tuple(self.seeds[j] for j in idx),
+def _schedule(value: object, name: str) -> tuple[tuple[float, float], ...]:
+    """A schedule of ``(time >= 0, finite level)`` pairs, sorted by time, times distinct."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (tuple, list)):
+        raise ValueError(f"{name} must be a sequence of (time, level) pairs, got {value!r}")
+    out = []
+    for item in value:
+        if not isinstance(item, (tuple, list)) or len(item) != 2:
+            raise ValueError(f"{name} must hold (time, level) pairs, got {item!r}")
+        out.append(
+            (check_positive(item[0], f"{name} time", allow_zero=True), _finite(item[1], name))
         )
-
-
-def steady_state(config: LoopConfig) -> tuple[float, NDArray[np.float64]]:
-    """Operating point of the nominal loop: controller output ``u_ss`` and plant state ``x_ss``.
-
-    With integral action the loop settles where ``y = r0``, i.e. ``Ks C x_ss = r0`` with
-    ``x_ss = -A^-1 B Ka u_ss``.
-    """
-    A, B, C = (np.asarray(m, dtype=float) for m in config.motor.state_space())
-    x_per_u = np.linalg.solve(A, -B * config.actuator_gain)
-    u_ss = config.reference / (config.sensor_gain * float(C @ x_per_u))
-    return float(u_ss), x_per_u * u_ss
+    out.sort(key=lambda p: p[0])
+    times = [t for t, _ in out]
+    if len(set(times)) != len(times):
+        raise ValueError(f"{name} has two levels at one time: {tuple(out)}")
+    return tuple(out)
 
 
 def make_generators(
     seeds: Seed | Sequence[Seed], n: int | None = None
 ) -> list[np.random.Generator]:
     """One ``numpy.random.Generator`` per run from an int, a generator, or a sequence of them."""
-    if isinstance(seeds, (int, np.integer, np.random.Generator)):
-        seeds = [seeds]
-    seeds = list(seeds)
-    if not seeds:
-        raise ValueError("seeds must not be empty")
+    seeds = _seed_list(seeds)
     if n is not None and len(seeds) == 1 and n > 1:
         raise ValueError("seeds: give one seed per run (a shared seed would repeat the noise)")
     out = []
@@ -359,13 +426,33 @@ def make_generators(
     return out
 
 
-def _broadcast(configs, seeds) -> tuple[tuple[LoopConfig, ...], list]:
-    cfgs = (configs,) if isinstance(configs, LoopConfig) else tuple(configs)
-    if not cfgs or not all(isinstance(c, LoopConfig) for c in cfgs):
-        raise ValueError("config must be a LoopConfig or a non-empty sequence of LoopConfig")
-    sds = [seeds] if isinstance(seeds, (int, np.integer, np.random.Generator)) else list(seeds)
-    if not sds:
+def _seed_list(seeds: object) -> list:
+    if isinstance(seeds, (int, np.integer, np.random.Generator)) and not isinstance(seeds, bool):
+        return [seeds]
+    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, (Sequence, np.ndarray)):
+        raise ValueError(
+            "seeds must be a non-negative int, a numpy Generator or a sequence of them, "
+            f"got {seeds!r}"
+        )
+    out = list(seeds)
+    if not out:
         raise ValueError("seeds must not be empty")
+    return out
+
+
+def _broadcast(configs: object, seeds: object) -> tuple[tuple[LoopConfig, ...], list]:
+    if isinstance(configs, LoopConfig):
+        cfgs: tuple = (configs,)
+    elif isinstance(configs, (Sequence, np.ndarray)) and not isinstance(configs, (str, bytes)):
+        cfgs = tuple(configs)
+    else:
+        cfgs = ()
+    if not cfgs or not all(isinstance(c, LoopConfig) for c in cfgs):
+        raise ValueError(
+            "config must be a LoopConfig or a non-empty sequence of LoopConfig, got "
+            f"{type(configs).__name__}"
+        )
+    sds = _seed_list(seeds)
     n = max(len(cfgs), len(sds))
     if len(cfgs) not in (1, n) or len(sds) not in (1, n):
         raise ValueError(f"config and seeds have mismatched lengths {len(cfgs)} and {len(sds)}")
@@ -374,7 +461,7 @@ def _broadcast(configs, seeds) -> tuple[tuple[LoopConfig, ...], list]:
     if len(sds) == 1 and n > 1:
         raise ValueError("seeds: give one seed per run (a shared seed would repeat the noise)")
     c0 = cfgs[0]
-    nx = _n_states(c0.motor)
+    nx = n_states(c0.motor)
     for c in cfgs[1:]:
         same = (
             c.Ts == c0.Ts
@@ -384,56 +471,34 @@ def _broadcast(configs, seeds) -> tuple[tuple[LoopConfig, ...], list]:
             and c.controller.antiwindup == c0.controller.antiwindup
             and c.controller.u_min == c0.controller.u_min
             and c.controller.u_max == c0.controller.u_max
-            and (c.motor is c0.motor or _n_states(c.motor) == nx)
+            and c.da_bits == c0.da_bits
+            and (c.motor is c0.motor or n_states(c.motor) == nx)
         )
         if not same:
             raise ValueError(
                 "config: batched runs must share Ts, duration, delay, initial, the "
-                "number of plant states and the controller's saturation and "
-                "anti-windup scheme"
+                "number of plant states, the controller's saturation and "
+                "anti-windup scheme and the D/A resolution (da_bits)"
             )
     return cfgs, sds
 
 
-def _n_states(plant: Plant) -> int:
-    return int(np.asarray(plant.state_space()[0]).shape[0])
-
-
-def _segment(cfg: LoopConfig) -> tuple:
-    """Loop coefficients ``(Ad, Bd, C, Ks, Kp, ki, kt)`` of a fault-free configuration."""
-    Ad, Bd = plant_zoh(cfg.motor, cfg.Ts)
-    C = np.asarray(cfg.motor.state_space()[2], dtype=float)
-    c = cfg.controller
-    return (
-        Ad,
-        Bd * cfg.actuator_gain,
-        C,
-        cfg.sensor_gain,
-        c.Kp,
-        c.Kp * cfg.Ts / c.Ti,
-        cfg.Ts / c.tracking_time,
+def _check_finite(rec_arrays: tuple[np.ndarray, ...], cfgs: tuple[LoopConfig, ...]) -> None:
+    """Refuse a simulation whose signals are not finite (an unstable discretised loop that
+    overflowed), naming the run, the first sample and the faults in force there."""
+    bad = np.zeros(rec_arrays[0].shape, dtype=bool)
+    for a in rec_arrays:
+        bad |= ~np.isfinite(a.reshape(a.shape[0], a.shape[1], -1)).all(axis=2)
+    if not bad.any():
+        return
+    j = int(np.argmax(bad.any(axis=1)))
+    k = int(np.argmax(bad[j]))
+    c = cfgs[j]
+    ch = ", ".join(f"{p} x {m:g}" for p, m in c.multipliers(k)) or "the nominal parameters"
+    raise ValueError(
+        f"config: the simulated signals of run {j} are not finite from sample {k} "
+        f"(t = {k * c.Ts:g} s) with {ch}: the discretised loop is unstable there"
     )
-
-
-def _plan(cfg: LoopConfig) -> tuple:
-    """``(change steps, segment coefficients, (u_ss, x_ss) or None)`` of one run's config."""
-    steps = (0,) + tuple(k for k in cfg.change_steps() if k > 0)
-    segs = tuple(_segment(cfg.at_step(k)) for k in steps)
-    steady = steady_state(cfg.nominal()) if cfg.initial == "steady" else None
-    return steps, segs, steady
-
-
-@lru_cache(maxsize=4096)
-def _cached_plan(cfg: LoopConfig) -> tuple:
-    return _plan(cfg)
-
-
-def _run_plan(cfg: LoopConfig) -> tuple:
-    """:func:`_plan`, memoised (configurations are immutable; a Monte Carlo repeats a few)."""
-    try:
-        return _cached_plan(cfg)
-    except TypeError:  # an unhashable user plant
-        return _plan(cfg)
 
 
 def simulate(
@@ -447,8 +512,9 @@ def simulate(
     ----------
     config : LoopConfig or sequence of LoopConfig
         One configuration for all runs, or one per run (they must share Ts, duration, delay,
-        ``initial``, the number of plant states and the controller's saturation/anti-windup
-        scheme; parameters, reference, noise levels and fault schedules may differ).
+        ``initial``, the number of plant states, the controller's saturation/anti-windup
+        scheme and ``da_bits``; parameters, reference, noise levels, load and fault schedules
+        may differ).
     seeds : int, Generator, or sequence of them
         One per run; run ``i`` draws its dither then its sensor noise from its own generator.
     law : RelayLaw, optional
@@ -460,6 +526,20 @@ def simulate(
     SimRecord
         ``N = max(len(config), len(seeds))`` runs.  A run's record does not depend on the
         batch it is simulated in, nor on the number of threads.
+
+    Raises
+    ------
+    ValueError
+        Naming ``config``, ``seeds`` or ``law`` for a bad argument; ``config`` for a loop that
+        cannot be discretised (:func:`fdi_repro.loop.discrete.run_plan`: refused before the
+        run) or whose simulated signals are not finite; ``reference`` for a steady start
+        outside the actuator range.
+
+    Warns
+    -----
+    UserWarning
+        For a fault, reference step or load level scheduled at or after the end of the run (it
+        never acts).
 
     Examples
     --------
@@ -477,22 +557,32 @@ def simulate(
     n, c0 = len(cfgs), cfgs[0]
     K, d = c0.n_samples, c0.delay
     ctrl = c0.controller
+    # piecewise-constant coefficients per run (checked: refused here, before any run)
+    plans = [run_plan(c) for c in cfgs]
+    for c in dict.fromkeys(cfgs):
+        if late := c.late_events():
+            warnings.warn(
+                f"config: {', '.join(late)} of a {c.duration:g} s run never acts",
+                stacklevel=2,
+            )
 
     r = np.empty((n, K))
     v = np.empty((n, K))
+    load = np.zeros((n, K))
     for j, (c, g) in enumerate(zip(cfgs, gens)):
         _loop.draw_noise(
-            g, c.reference, math.sqrt(c.dither_var), math.sqrt(c.noise_var), r[j], v[j]
+            g, c.reference_profile(), math.sqrt(c.dither_var), math.sqrt(c.noise_var), r[j], v[j]
         )
+        if c.load_torque:
+            load[j] = c.load_profile()
 
-    # piecewise-constant coefficients per run: a segment from 0 and from every change step
-    plans = [_run_plan(c) for c in cfgs]
     S = max(len(pl[0]) for pl in plans)
-    nx = _n_states(c0.motor)
+    nx = n_states(c0.motor)
     seg_k = np.full((n, S), K + 1, dtype=np.int64)
     Ad = np.zeros((n, S, nx, nx))
     Bd = np.zeros((n, S, nx))
     C = np.zeros((n, S, nx))
+    Ed = np.zeros((n, S, nx))
     coef = np.zeros((4, n, S))  # Ks, Kp, ki, kt
     x0 = np.zeros((n, nx))
     u0 = np.zeros(n)
@@ -500,8 +590,8 @@ def simulate(
     for j, (c, (steps, segs, steady)) in enumerate(zip(cfgs, plans)):
         for q, (k, seg) in enumerate(zip(steps, segs)):
             seg_k[j, q] = k
-            Ad[j, q], Bd[j, q], C[j, q] = seg[0], seg[1], seg[2]
-            coef[:, j, q] = seg[3:]
+            Ad[j, q], Bd[j, q], C[j, q], Ed[j, q] = seg[:4]
+            coef[:, j, q] = seg[4:]
         if steady is not None:
             u_ss, x_ss = steady
             if not (ctrl.u_min <= u_ss <= ctrl.u_max):
@@ -512,13 +602,13 @@ def simulate(
             x0[j] = x_ss
             u0[j] = u_ss
         if c.faults:
-            first = min(c.faults, key=c.fault_step)
-            fault[j, min(c.fault_step(first), K) :] = first.sign
+            fault[j] = c.fault_signal()
     if law is None:
         code, h, eps = ANTIWINDUP_SCHEMES.index(ctrl.antiwindup), 0.0, 0.0
     else:
         code, h, eps = _loop.LAW_RELAY, law.h, law.eps
         ctrl = replace(ctrl, u_min=law.u_min, u_max=law.u_max)
+    q_step = 0.0 if c0.da_bits is None else (ctrl.u_max - ctrl.u_min) / (2.0**c0.da_bits - 1.0)
 
     y_out = np.empty((n, K))
     u_out = np.empty((n, K))
@@ -542,10 +632,14 @@ def simulate(
         float(h),
         float(eps),
         d,
+        load,
+        Ed,
+        float(q_step),
         y_out,
         u_out,
         x_out,
     )
+    _check_finite((y_out, u_out, x_out), cfgs)
     t = np.arange(K) * c0.Ts
     return SimRecord(
         t=t, r=r, y=y_out, u=u_out, x=x_out, fault=fault, configs=cfgs, seeds=tuple(sds)
