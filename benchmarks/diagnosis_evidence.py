@@ -90,7 +90,7 @@ def separability(loop=LoopConfig(), runs=20, seed=DEFAULT_SEED):
         rec = simulate(sc.config(loop), [run_seed(seed, i) for i in range(runs)])
         rate, g = separability_rate(
             rec.u,
-            theta(loop.scaled("R", sc.factor)),
+            theta(loop.scaled("R", sc.single.factor)),
             th0,
             math.sqrt(loop.noise_var),
             start=kf + 120,
@@ -147,7 +147,9 @@ def _evaluate(model, loop, runs, seed):
     for name in SCENARIOS:
         sc = parse_scenario(name)
         rec = simulate(sc.config(loop), [run_seed(seed, i) for i in range(runs)])
-        e = evaluate_scenario(run_structured(rec, model), sc.parameter, sc.factor, kf, arm)
+        f = sc.single  # one step of one parameter, or None (nominal)
+        par, fac = (f.parameter, f.factor) if f else (None, 1.0)
+        e = evaluate_scenario(run_structured(rec, model), par, fac, kf, arm)
         res[name] = e
     return res
 

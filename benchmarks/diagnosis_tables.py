@@ -157,10 +157,12 @@ def run(
             for v, f in runners.items():
                 acc[v] = _merge(acc[v], f(rec))
             del rec
+        f = sc.single  # one step of one parameter, or None (nominal)
+        par, fac = (f.parameter, f.factor) if f else (None, 1.0)
         for v in variants:
             res = acc[v]
             out["cost_s"][v] += res.cost_s
-            out["results"][v][sc.name] = evaluate_scenario(res, sc.parameter, sc.factor, kf, arm)
+            out["results"][v][sc.name] = evaluate_scenario(res, par, fac, kf, arm)
         if progress:
             print(
                 f"  {sc.name}: done ({time.perf_counter() - t_all:.0f} s)",

@@ -4,8 +4,9 @@
 runs the paper's experiments with the embedded defaults and writes ``results.json``,
 ``fig1.png`` ... ``fig5.png`` and ``comparison.md`` into ``DIR``.
 
-``fdi-repro montecarlo --runs N --out DIR [--scenarios ...] [--workers W]`` runs the Monte Carlo
-evaluation of the "Beyond the paper" chapter.
+``fdi-repro montecarlo --runs N --out DIR [--scenarios ... | --suite FILE] [--workers W]`` runs
+the Monte Carlo evaluation of the "Beyond the paper" chapter (the scenario grammar:
+``fdi-repro montecarlo --help``, :mod:`fdi_repro.loop.scenarios`).
 
 ``fdi-repro readings --seeds N --out DIR [--axes AXIS[=V1,V2] ...] [--resume]`` searches the
 readings of the paper (:mod:`fdi_repro.studies.readings`) and writes ``readings.csv``,
@@ -27,6 +28,28 @@ import numpy as np
 __all__ = ["main", "build_parser"]
 
 DEFAULT_OUT = "fdi-repro-output"
+
+#: The scenario grammar, as ``fdi-repro montecarlo --help`` prints it.
+SCENARIO_HELP = """\
+scenarios (one per argument; quote them in the shell):
+  nominal                       no fault
+  R*1.5                         R -> 1.5 R at the default fault time (840 s)
+  R*1.5@300                     a step at 300 s
+  R*1.5@840~300                 a linear drift over 300 s from 840 s
+  R*1.5@840..900                intermittent: back to nominal at 900 s
+  R*1.25+Kp*0.75                a joint fault
+  R*1.5@600..800+Kp*0.75@900    one fault after the other
+  conditions after commas:      noise*S, dither*S (variance scales), reference=R,
+                                reference=R@T (a step), load=L[@T] (load torque, N m),
+                                da_bits=B (D/A resolution), duration=D [s]
+  e.g. nominal,noise*3   R*1.5,reference=0.4,dither*0.5   Kp*0.75,load=0.005@600
+parameters: Km Kb L R J Kf (motor), Kp Ti sensor_gain actuator_gain (loop); factors > 0 and
+!= 1; times in seconds inside the run; '×' is read as '*'.  A Monte Carlo runs every
+scenario for the set-up's 1200 s (duration= is for single runs).
+suite files (--suite FILE, TOML):
+  scenarios = ["nominal", "R*1.5@840~300"]      and/or   [[scenario]] spec = "..." name = "..."
+  optional: name = "...", fault_time = 840 (faults without @T), seed = 7 (base seed)
+"""
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -90,7 +113,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="diagnosis scheme: the paper's (default), or the structured scheme of "
         "the chapter 'A diagnosis that works' (writes its own results and figures)",
     )
-    m = sub.add_parser("montecarlo", help="Monte Carlo evaluation of the diagnosis scheme")
+    m = sub.add_parser(
+        "montecarlo",
+        help="Monte Carlo evaluation of the diagnosis scheme",
+        epilog=SCENARIO_HELP,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     _montecarlo_arguments(m)
     g = sub.add_parser("readings", help="search the readings of the paper over many seeds")
     g.add_argument(
@@ -230,13 +258,21 @@ def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         default="fdi-repro-output/montecarlo",
         help="output directory (runs.csv, summary.json, PNG plots)",
     )
-    parser.add_argument(
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument(
         "--scenarios",
         nargs="+",
         default=None,
         metavar="SCENARIO",
-        help="'nominal' or PARAMETER*FACTOR, e.g. R*1.5 Kp*0.75 "
+        help="scenarios in the grammar below, e.g. R*1.5 'Kp*0.75@840~300' 'nominal,noise*3' "
         "(default: nominal, R and Kp at x0.5 ... x1.5, J*1.5, sensor_gain*0.9)",
+    )
+    which.add_argument(
+        "--suite",
+        default=None,
+        metavar="FILE",
+        help="a TOML suite of scenarios (see below; e.g. suites/example.toml); its seed is "
+        "the base seed unless --seed is given",
     )
     parser.add_argument(
         "--variants",
@@ -253,7 +289,10 @@ def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         "runs the Python-level parts in parallel, about 20 %% faster at twice the memory)",
     )
     parser.add_argument(
-        "--seed", type=int, default=DEFAULT_SEED, help=f"base seed (default {DEFAULT_SEED})"
+        "--seed",
+        type=int,
+        default=None,
+        help=f"base seed (default: the suite's, else {DEFAULT_SEED})",
     )
     parser.add_argument(
         "--chunk-size",
@@ -286,17 +325,26 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from ._validate import check_int, check_positive
     from .figures.montecarlo import write_outputs
     from .loop.scenarios import DEFAULT_SCENARIOS, check_scenarios
+    from .loop.suites import read_suite
     from .schemes.variants import DEFAULT_VARIANTS, check_variants
+    from .studies.experiments import DEFAULT_SEED
     from .studies.montecarlo import build_plan, run_montecarlo
     from .studies.summary import headline
 
     runs = check_int(args.runs, "--runs", minimum=1)
     workers = check_int(args.workers, "--workers", minimum=1)
     chunk = check_int(args.chunk_size, "--chunk-size", minimum=1)
-    seed = check_int(args.seed, "--seed", minimum=0)
-    scen = _split(args.scenarios)
+    suite = None if args.suite is None else read_suite(args.suite)
+    if args.seed is not None:
+        seed = check_int(args.seed, "--seed", minimum=0)
+    else:
+        seed = DEFAULT_SEED if suite is None or suite.seed is None else suite.seed
     var = _split(args.variants)
-    scen = DEFAULT_SCENARIOS if scen is None else check_scenarios(scen)
+    # one scenario per argument: a comma inside one introduces its conditions
+    if suite is not None:
+        scen = suite.scenarios
+    else:
+        scen = DEFAULT_SCENARIOS if args.scenarios is None else check_scenarios(args.scenarios)
     var = DEFAULT_VARIANTS if var is None else check_variants(var)
     roc_window = check_positive(args.roc_window, "--roc-window")
     plan = build_plan(scen, var, roc=True, roc_window=roc_window)

@@ -77,7 +77,7 @@ def simulate_loop(
     delay: int,
     load: FloatArray,
     Ed: FloatArray,
-    q_step: float,
+    q_step: FloatArray,
     y_out: FloatArray,
     u_out: FloatArray,
     x_out: FloatArray,
@@ -102,9 +102,9 @@ def simulate_loop(
     load : (N, K) load disturbance held over each period (0: none; the ``Ed`` term is then
         skipped, so a run without load is bit-identical to the loop without the input).
     Ed : (N, S, nx) ZOH input vector of the load disturbance.
-    q_step : float, D/A step on ``[u_min, u_max]`` (0: ideal D/A).  The motor receives, and
-        ``u_out`` holds, ``u_min + round((u - u_min) / q_step) q_step``; the controller's own
-        state (integrator, anti-windup, relay) uses its unquantised output.
+    q_step : (N,) D/A step of each run on ``[u_min, u_max]`` (0: ideal D/A).  The motor
+        receives, and ``u_out`` holds, ``u_min + round((u - u_min) / q_step) q_step``; the
+        controller's own state (integrator, anti-windup, relay) uses its unquantised output.
     y_out, u_out : (N, K) and x_out : (N, K, nx), written.
     """
     N, K = r.shape
@@ -125,6 +125,7 @@ def simulate_loop(
         Ev = Ed[i, 0]
         ks, kp, kI, kT = Ks[i, 0], Kp[i, 0], ki[i, 0], kt[i, 0]
         nxt = seg_k[i, 1] if S > 1 else K + 1
+        q = q_step[i]
         slot = 0  # ring slot of u(k); the oldest, u(k - d), is the next one
         for k in range(K):
             if k >= nxt:
@@ -149,8 +150,8 @@ def simulate_loop(
                 u = min(max(u0[i] + relay_h * s, u_min), u_max)
             else:
                 u, integ = _pi_update(e, integ, kp, kI, kT, u_min, u_max, law)
-            if q_step > 0.0:
-                u = min(u_min + math.floor((u - u_min) / q_step + 0.5) * q_step, u_max)
+            if q > 0.0:
+                u = min(u_min + math.floor((u - u_min) / q + 0.5) * q, u_max)
             buf[slot] = u
             slot = slot + 1 if slot + 1 < nb else 0
             ua = buf[slot]

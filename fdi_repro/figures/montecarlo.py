@@ -147,14 +147,14 @@ def plot_magnitudes(
     variants = [v for v in variants if v in plan.variant_names]
     for j, nm in enumerate(names):
         ax = fig.add_subplot(1, len(names), j + 1)
-        sc = [s for s in plan.scenarios if s.parameter == nm]
+        sc = [(s.name, f) for s in plan.scenarios if (f := s.single) and f.parameter == nm]
         for k, v in enumerate(variants):
             x, med, lo, hi = [], [], [], []
-            for s in sc:
-                e = result.column("magnitude", v, s.name)
+            for name, f in sc:
+                e = result.column("magnitude", v, name)
                 e = e[np.isfinite(e)]
                 if e.size:
-                    x.append(s.delta + (k - 0.5 * (len(variants) - 1)) * 0.01)
+                    x.append(f.factor - 1.0 + (k - 0.5 * (len(variants) - 1)) * 0.01)
                     q = np.quantile(e, [0.05, 0.5, 0.95])
                     lo.append(q[1] - q[0])
                     med.append(q[1])
@@ -192,7 +192,7 @@ def plot_held_isolation(
     names = plan.variant_names
     variants = [v for v in variants if v in names]
     scen = (
-        [s for s in plan.scenarios if s.parameter in plan.names]
+        [s for s in plan.scenarios if s.single is not None and s.single.parameter in plan.names]
         if scenarios is None
         else [s for s in plan.scenarios if s.name in scenarios]
     )
@@ -243,7 +243,10 @@ def write_outputs(
             if summary["variants"][v]["confusion"]:
                 figs["confusion.png"] = plot_confusion(summary, v)
             if (
-                any(s.parameter in result.plan.names for s in result.plan.scenarios)
+                any(
+                    s.single is not None and s.single.parameter in result.plan.names
+                    for s in result.plan.scenarios
+                )
                 and summary["variants"][v]["confusion"]
             ):
                 figs["magnitudes.png"] = plot_magnitudes(result)

@@ -252,15 +252,15 @@ class Scenario:
 
     Parameters
     ----------
-    name : str or None
-        Its name in tables and files; None (the default): the canonical spelling :attr:`spec`.
+    name : str
+        Its name in tables and files; empty (the default): the canonical spelling :attr:`spec`.
     faults : tuple of FaultProfile
         The schedule (empty: fault-free).  Faults on one parameter multiply.
     conditions : Conditions
         Noise, dither, reference, load, D/A and run length.
     """
 
-    name: str | None = None
+    name: str = ""
     faults: tuple[FaultProfile, ...] = ()
     conditions: Conditions = Conditions()
 
@@ -272,10 +272,9 @@ class Scenario:
         object.__setattr__(self, "faults", tuple(self.faults))
         if not isinstance(self.conditions, Conditions):
             raise ValueError(f"conditions must be Conditions, got {self.conditions!r}")
-        if self.name is None:
-            object.__setattr__(self, "name", self.spec)
-        elif not isinstance(self.name, str) or not self.name.strip():
-            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.name, str):
+            raise ValueError(f"name must be a string, got {self.name!r}")
+        object.__setattr__(self, "name", self.name.strip() or self.spec)
 
     @property
     def spec(self) -> str:
@@ -537,7 +536,7 @@ def _parse(text: str) -> Scenario:
     if head != "nominal":
         # '+' joins faults; the '+' of an exponent (1e+300) is followed by a digit
         faults = tuple(_fault(t.strip()) for t in re.split(r"\+(?=\s*[A-Za-z_])", head))
-    sc = Scenario(None, faults, cond)
+    sc = Scenario("", faults, cond)
     if cond.duration is not None:  # the run length is known: check the times now
         _check_times(sc, cond.duration)
     return sc
@@ -585,11 +584,11 @@ def parse_scenario(spec: ScenarioSpec) -> Scenario:
     if isinstance(spec, tuple) and len(spec) in (2, 3):
         par, fac = spec[-2], spec[-1]
         if par is None:
-            return Scenario(None)
+            return Scenario()
         try:
             if par not in FAULT_PARAMETERS:
                 raise ValueError(f"unknown parameter {par!r}; choose from {FAULT_PARAMETERS}")
-            return Scenario(None, (FaultProfile(par, fac),))
+            return Scenario("", (FaultProfile(par, fac),))
         except ValueError as exc:
             raise ValueError(f"scenarios: {spec!r}: {exc}") from None
     if not isinstance(spec, str):

@@ -471,14 +471,13 @@ def _broadcast(configs: object, seeds: object) -> tuple[tuple[LoopConfig, ...], 
             and c.controller.antiwindup == c0.controller.antiwindup
             and c.controller.u_min == c0.controller.u_min
             and c.controller.u_max == c0.controller.u_max
-            and c.da_bits == c0.da_bits
             and (c.motor is c0.motor or n_states(c.motor) == nx)
         )
         if not same:
             raise ValueError(
                 "config: batched runs must share Ts, duration, delay, initial, the "
-                "number of plant states, the controller's saturation and "
-                "anti-windup scheme and the D/A resolution (da_bits)"
+                "number of plant states and the controller's saturation and "
+                "anti-windup scheme"
             )
     return cfgs, sds
 
@@ -513,7 +512,7 @@ def simulate(
     config : LoopConfig or sequence of LoopConfig
         One configuration for all runs, or one per run (they must share Ts, duration, delay,
         ``initial``, the number of plant states, the controller's saturation/anti-windup
-        scheme and ``da_bits``; parameters, reference, noise levels, load and fault schedules
+        scheme; parameters, reference, noise levels, load, D/A resolution and fault schedules
         may differ).
     seeds : int, Generator, or sequence of them
         One per run; run ``i`` draws its dither then its sensor noise from its own generator.
@@ -608,7 +607,8 @@ def simulate(
     else:
         code, h, eps = _loop.LAW_RELAY, law.h, law.eps
         ctrl = replace(ctrl, u_min=law.u_min, u_max=law.u_max)
-    q_step = 0.0 if c0.da_bits is None else (ctrl.u_max - ctrl.u_min) / (2.0**c0.da_bits - 1.0)
+    span = ctrl.u_max - ctrl.u_min
+    q_step = np.array([0.0 if c.da_bits is None else span / (2.0**c.da_bits - 1.0) for c in cfgs])
 
     y_out = np.empty((n, K))
     u_out = np.empty((n, K))
@@ -634,7 +634,7 @@ def simulate(
         d,
         load,
         Ed,
-        float(q_step),
+        q_step,
         y_out,
         u_out,
         x_out,

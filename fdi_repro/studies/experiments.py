@@ -27,7 +27,7 @@ from ..isolate.influence import (
     influence_study,
 )
 from ..isolate.influence_matrix import InfluenceMatrix
-from ..loop.scenarios import FAULT_TIME, Scenario
+from ..loop.scenarios import FAULT_TIME, FaultProfile, Scenario
 from ..loop.simulation import LoopConfig, simulate
 from ..schemes.paper.config import DiagnosisConfig
 from ..schemes.paper.diagnosis import DiagnosisResult, diagnose
@@ -57,11 +57,11 @@ DEFAULT_SEED = 7
 #: The named experiments: the paper's two faults and the faults of its second influence vector,
 #: as :class:`fdi_repro.loop.scenarios.Scenario` (the same objects the Monte Carlo runs).
 EXPERIMENTS = {
-    "nominal": Scenario("nominal", None),
-    "F1a": Scenario("F1a", "R", 1.5),
-    "F1b": Scenario("F1b", "R", 0.5),
-    "Kp+": Scenario("Kp+", "Kp", 1.5),
-    "Kp-": Scenario("Kp-", "Kp", 0.5),
+    "nominal": Scenario("nominal"),
+    "F1a": Scenario("F1a", (FaultProfile("R", 1.5),)),
+    "F1b": Scenario("F1b", (FaultProfile("R", 0.5),)),
+    "Kp+": Scenario("Kp+", (FaultProfile("Kp", 1.5),)),
+    "Kp-": Scenario("Kp-", (FaultProfile("Kp", 0.5),)),
 }
 
 #: Every number the paper reports (section, value, what it is).
@@ -110,9 +110,9 @@ def experiment_config(
     if name not in EXPERIMENTS:
         raise ValueError(f"name must be one of {tuple(EXPERIMENTS)}, got {name!r}")
     sc = EXPERIMENTS[name]
-    if check_positive(ramp, "ramp", allow_zero=True) == 0.0 or sc.parameter is None:
+    if check_positive(ramp, "ramp", allow_zero=True) == 0.0 or sc.single is None:
         return sc.config(base, fault_time)
-    return base.nominal().with_fault(sc.parameter, sc.factor, fault_time, ramp)
+    return base.nominal().with_fault(sc.single.parameter, sc.single.factor, fault_time, ramp)
 
 
 @dataclass(frozen=True)

@@ -214,8 +214,10 @@ class MonteCarloPlan:
 
     @property
     def keep_from(self) -> int:
-        """First sample of ``theta`` kept for isolation (fault time or the final tail)."""
-        return min(self.fault_step, self.K - self.ntail)
+        """First sample of ``theta`` kept for isolation (the earliest fault onset of the
+        scenarios, the fault time, or the final tail)."""
+        onsets = [s.onset_step(self.loop, self.fault_time) for s in self.scenarios]
+        return min([self.fault_step, self.K - self.ntail] + onsets)
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -316,6 +318,12 @@ def build_plan(
         raise ValueError(
             f"fault_time must be inside the run (< {loop.duration:g} s), got {fault_time:g}"
         )
+    for sc in scen:  # every scenario's loop checked now, before any run
+        if sc.config(loop, fault_time).duration != loop.duration:
+            raise ValueError(
+                f"scenarios: {sc.name!r}: a Monte Carlo runs every scenario for the set-up's "
+                f"{loop.duration:g} s (give the set-up's loop that duration instead)"
+            )
     nom = s.nominal
     a, n = nom.pca.n_components, nom.samples.shape[0]
     k0, k1 = (int(round(t / loop.Ts)) for t in cfg.training_window)
@@ -386,6 +394,13 @@ def _scores(
     )
 
 
+def _true_code(truth: str, names: tuple[str, ...]) -> int:
+    """``+-(j + 1)`` of a truth label ``"R+"`` naming ``names[j]``; 0 for "none"/"unknown"."""
+    if truth in ("none", "unknown"):
+        return 0
+    return (names.index(truth[:-1]) + 1) * (1 if truth[-1] == "+" else -1)
+
+
 def run_chunk(
     plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayLike, seed: int
 ) -> dict[str, Any]:
@@ -415,12 +430,9 @@ def run_chunk(
     Ts, arm, kk, ntail = plan.Ts, plan.arm, plan.keep_from, plan.ntail
     cfg = plan.setup.diagnosis
     names = plan.names
-    kf = np.array([plan.fault_step if sc.is_fault else K for sc in scen], dtype=np.int64)
-    true_col = np.array(
-        [names.index(sc.parameter) if sc.parameter in names else -1 for sc in scen], dtype=np.int64
-    )
-    true_delta = np.array([sc.delta for sc in scen])
-    true_code = np.where(true_col >= 0, (true_col + 1) * np.sign(true_delta), 0).astype(np.int64)
+    kf = np.array([sc.onset_step(base, plan.fault_time) for sc in scen], dtype=np.int64)
+    true_code = np.array([_true_code(sc.truth(names, plan.fault_time), names) for sc in scen])
+    true_delta = np.array([sc.single.factor - 1.0 if sc.single else 0.0 for sc in scen])
     W = int(round(plan.roc_window / Ts))
     out: dict[str, Any] = {"seed": np.asarray(seeds, dtype=np.int64), "variants": {}, "roc": {}}
 
@@ -584,6 +596,11 @@ def run_chunk(
         c["score_nominal_region"] = pre
         c["score_after_fault"] = np.where(kf < K, post, np.nan)
     return out
+
+
+def _factor(sc: Scenario) -> float:
+    """The factor of a single-fault scenario; 1 without a fault, NaN for several."""
+    return sc.single.factor if sc.single else (1.0 if not sc.is_fault else math.nan)
 
 
 # --------------------------------------------------------------------------- orchestration
@@ -813,9 +830,11 @@ def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chu
     scen_names = np.array([plan.scenarios[i].name for i in si_all], dtype=object)
     base = {
         "scenario": scen_names,
-        "parameter": np.array([plan.scenarios[i].parameter or "" for i in si_all], dtype=object),
-        "factor": np.array([plan.scenarios[i].factor for i in si_all]),
-        "true_delta": np.array([plan.scenarios[i].delta for i in si_all]),
+        "parameter": np.array(
+            ["+".join(plan.scenarios[i].parameters) for i in si_all], dtype=object
+        ),
+        "factor": np.array([_factor(plan.scenarios[i]) for i in si_all]),
+        "true_delta": np.array([_factor(plan.scenarios[i]) - 1.0 for i in si_all]),
         "true_label": np.array([plan.scenarios[i].label for i in si_all], dtype=object),
         "run": ri_all.astype(np.int64),
         "seed": seeds,

@@ -194,7 +194,7 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
                         d["correct_end_given_detected"] = None
                     _frac(d, "named_template", T["named_template"][m])
                     _frac(d, "declared_unknown_120s", T["label_120s"][m] == "unknown")
-                    if s.parameter in names:
+                    if s.single is not None and s.single.parameter in names:
                         iso = T["isolation_delay_s"][m]
                         _frac(d, "ever_correct_fraction", np.isfinite(iso))
                         d["isolation_delay_s"] = M.quantile_summary(iso)
@@ -208,7 +208,9 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
                         d["isolation_after_detection_s"] = M.quantile_summary(
                             T["isolation_after_detection_s"][m]
                         )
-                        d["magnitude"] = M.magnitude_errors(T["magnitude"][m], s.delta)
+                        d["magnitude"] = M.magnitude_errors(
+                            T["magnitude"][m], s.single.factor - 1.0
+                        )
                     d["final_isolation"] = {
                         lab: int(np.sum(T["label_end"][m] == lab)) for lab in iso_cols
                     }
