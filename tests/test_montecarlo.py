@@ -77,8 +77,8 @@ def _check_against_summaries(rows, dres):
 def test_scenarios_parse_and_default_set():
     assert parse_scenario("R×1.5") == parse_scenario("R*1.5")
     s = parse_scenario("sensor_gain*0.9")
-    assert (s.parameter, s.factor, s.label) == ("sensor_gain", 0.9, "sensor_gain-")
-    assert s.delta == pytest.approx(-0.1)
+    assert (s.single.parameter, s.single.factor, s.label) == ("sensor_gain", 0.9, "sensor_gain-")
+    assert s.truth(("R", "Kp")) == "unknown"
     names = [s.name for s in DEFAULT_SCENARIOS]
     assert names[0] == "nominal" and "R*1.5" in names and "Kp*0.75" in names
     assert "J*1.5" in names and "sensor_gain*0.9" in names and len(names) == 15
@@ -363,6 +363,13 @@ def test_run_montecarlo_bad_arguments(plan):
         mc.build_plan(["nominal", "nominal"])
     with pytest.raises(ValueError, match=r"^fault_time must be inside the run"):
         mc.build_plan(["nominal"], ["paper"], s=plan.setup, fault_time=5000.0)
+    # every scenario's loop is checked when the plan is built, before any run
+    with pytest.raises(ValueError, match=r"^scenarios: 'Ti\*1e-06': .*anti-windup diverges"):
+        mc.build_plan(["nominal", "Ti*1e-6"], ["paper"], s=plan.setup)
+    with pytest.raises(ValueError, match=r"^scenarios: 'R\*1.5@5000': .*outside the 1200 s run"):
+        mc.build_plan(["nominal", "R*1.5@5000"], ["paper"], s=plan.setup)
+    with pytest.raises(ValueError, match=r"^scenarios: 'nominal,duration=600': a Monte Carlo"):
+        mc.build_plan(["nominal,duration=600"], ["paper"], s=plan.setup)
     with pytest.raises(ValueError, match=r"^name must be a column"):
         mc.run_montecarlo(1, plan=plan).column("bogus")
 
