@@ -94,8 +94,9 @@ class FaultProfile:
     Parameters
     ----------
     parameter : str
-        A fault parameter of the loop (:attr:`fdi_repro.loop.simulation.LoopConfig.
-        fault_parameters`; checked when the scenario becomes a configuration).
+        A fault parameter of the loop
+        (:attr:`~fdi_repro.loop.simulation.LoopConfig.fault_parameters`; checked when the
+        scenario becomes a configuration).
     factor : float
         Final value / nominal value, finite, > 0 and != 1.
     time : float or None
@@ -176,11 +177,11 @@ class Conditions:
     duration : float or None
         Run length [s] (None: the base's).
     reference_steps : tuple of (float, float)
-        Reference steps ``(time [s], level)`` (:attr:`~fdi_repro.loop.simulation.LoopConfig.
-        reference_steps`).
+        Reference steps ``(time [s], level)``
+        (:attr:`~fdi_repro.loop.simulation.LoopConfig.reference_steps`).
     load : tuple of (float, float)
-        Load torque levels ``(time [s], T_L [N m])`` (:attr:`~fdi_repro.loop.simulation.
-        LoopConfig.load_torque`).
+        Load torque levels ``(time [s], T_L [N m])``
+        (:attr:`~fdi_repro.loop.simulation.LoopConfig.load_torque`).
     da_bits : int or None
         D/A resolution (None: ideal).
     """

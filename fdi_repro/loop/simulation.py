@@ -167,9 +167,9 @@ class LoopConfig:
     load_torque : tuple of (float, float)
         Load disturbance ``(time [s], level)``, piecewise constant from each time on (0 before
         the first), held over each period: for the DC motor a load torque ``T_L`` [N m] in
-        ``J domega/dt = Km i - Kf omega - T_L`` (:meth:`fdi_repro.loop.plant.DCMotor.
-        disturbance_input`).  Not a parametric fault.  A level at time 0 is part of the steady
-        start.  Empty (the paper's): no load.
+        ``J domega/dt = Km i - Kf omega - T_L``
+        (:meth:`fdi_repro.loop.plant.DCMotor.disturbance_input`).  Not a parametric fault.
+        A level at time 0 is part of the steady start.  Empty (the paper's): no load.
     da_bits : int or None
         Resolution of the D/A converter on the actuator range ``[u_min, u_max]``
         (``2**da_bits`` levels, 1 to 52 bits): the motor receives, and the record holds, the
@@ -485,11 +485,11 @@ def _broadcast(configs: object, seeds: object) -> tuple[tuple[LoopConfig, ...], 
 def _check_finite(rec_arrays: tuple[np.ndarray, ...], cfgs: tuple[LoopConfig, ...]) -> None:
     """Refuse a simulation whose signals are not finite (an unstable discretised loop that
     overflowed), naming the run, the first sample and the faults in force there."""
+    if all(np.isfinite(a).all() for a in rec_arrays):  # the common case: one cheap pass
+        return
     bad = np.zeros(rec_arrays[0].shape, dtype=bool)
     for a in rec_arrays:
         bad |= ~np.isfinite(a.reshape(a.shape[0], a.shape[1], -1)).all(axis=2)
-    if not bad.any():
-        return
     j = int(np.argmax(bad.any(axis=1)))
     k = int(np.argmax(bad[j]))
     c = cfgs[j]
