@@ -106,7 +106,7 @@ def oe_simulate(
     theta : array_like, shape (m,)
         ``[f1 .. f_nf, b0 .. b_(nb-1)]``.
     u : array_like, shape (..., K)
-        Input records (the controller output of :class:`fdi_repro.loop.simulation.SimRecord`).
+        Input records (the controller output of :class:`fdi_repro.loop.record.SimRecord`).
     order : ARXOrder
     y0 : array_like, shape (...), optional
         Output level of the steady state the record starts from (e.g. ``y[..., 0]``): the
