@@ -4,6 +4,11 @@ An interrupted command must never leave a truncated ``summary.json`` or ``runs.c
 complete: every file is written to a temporary file in the same directory and renamed over the
 target (``os.replace`` is atomic on POSIX and Windows), so a reader sees the old file or the new
 one, never half of one.
+
+The temporary file is created with mode ``0o666`` and the process's umask applied by the
+operating system, as ``open`` does, so a result file gets the permissions of any other file
+the user creates (``0o644`` under the usual umask ``022``), not the ``0o600`` of
+:func:`tempfile.mkstemp`.
 """
 
 from __future__ import annotations
@@ -11,15 +16,16 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
-from collections.abc import Callable
+import secrets
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 
-__all__ = ["to_jsonable", "atomic_write", "write_text", "write_json"]
+__all__ = ["to_jsonable", "atomic_write", "atomic_path", "write_text", "write_json"]
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -47,6 +53,29 @@ def to_jsonable(obj: Any) -> Any:
     return repr(obj)  # e.g. a user's threshold callable or plant object
 
 
+def _new_temporary(target: Path) -> tuple[int, Path]:
+    """Create (exclusively) a new temporary file beside ``target``: ``(descriptor, path)``.
+
+    Its name keeps ``target``'s suffix (matplotlib infers the format of a figure from it); its
+    mode is ``0o666`` less the umask, as for any file the user creates.
+    """
+    target.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(100):
+        tmp = target.parent / f".{target.name}.{secrets.token_hex(4)}.tmp{target.suffix}"
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), tmp
+        except FileExistsError:  # pragma: no cover - 32 random bits collided
+            continue
+    raise FileExistsError(f"no free temporary name beside {target}")  # pragma: no cover
+
+
+def _discard(tmp: Path) -> None:
+    try:
+        os.unlink(tmp)
+    except FileNotFoundError:
+        pass
+
+
 def atomic_write(
     path: str | os.PathLike, write: Callable[[IO[str]], object], newline: str | None = None
 ) -> Path:
@@ -54,11 +83,12 @@ def atomic_write(
 
     What ``write`` returns is not used.
 
-    The temporary file is removed if ``write`` raises; ``path`` is untouched in that case.
+    The temporary file is removed if ``write`` raises (a ``KeyboardInterrupt`` included);
+    ``path`` is untouched in that case.  The file gets the permissions of a new file under
+    the process's umask.
     """
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    fd, tmp = _new_temporary(target)
     try:
         with os.fdopen(fd, "w", newline=newline, encoding="utf-8") as fh:
             write(fh)
@@ -66,12 +96,33 @@ def atomic_write(
             os.fsync(fh.fileno())
         os.replace(tmp, target)
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        _discard(tmp)
         raise
     return target
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write by name (a figure's ``savefig``); renamed to
+    ``path`` when the ``with`` block ends, removed if it raises.
+
+    The temporary file exists (empty, with the umask's permissions) when the block starts and
+    has ``path``'s suffix, so writers that infer a format from the name (matplotlib) work.
+
+    Examples
+    --------
+    >>> with atomic_path(out / "fig1.png") as tmp:  # doctest: +SKIP
+    ...     fig.savefig(tmp)
+    """
+    target = Path(path)
+    fd, tmp = _new_temporary(target)
+    os.close(fd)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    except BaseException:
+        _discard(tmp)
+        raise
 
 
 def write_text(path: str | os.PathLike, text: str) -> Path:
