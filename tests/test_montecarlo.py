@@ -111,7 +111,9 @@ def test_secant_and_chi2_variants_equal_direct_diagnosis(result, seeds, plan):
     chi = replace(
         s,
         diagnosis=replace(s.diagnosis, threshold="chi2"),
-        nominal=NominalModel(nom.pca, nom.theta_nom, plan.limits["limit-chi2"], nom.samples),
+        nominal=NominalModel(
+            nom.pca, nom.theta_nom, plan.limits["limit-chi2"], nom.samples, nom.Ts
+        ),
     )
     _check_against_summaries(
         _rows(result, "limit-chi2"), run_experiments(["nominal"] * N + ["F1a"] * N, seeds * 2, chi)

@@ -51,6 +51,24 @@ ISOLATE_WHEN: tuple[IsolateWhen, ...] = get_args(IsolateWhen)
 _ScheduleArgs = tuple[float, float, float, float, float, float, int, int]
 
 
+def _check_window(window: object) -> tuple[float, float]:
+    """``training_window`` as ``(t0, t1)`` floats with ``0 <= t0 < t1``, or ValueError."""
+    bad = ValueError(
+        f"training_window must be (t0, t1) in seconds with 0 <= t0 < t1, got {window!r}"
+    )
+    if isinstance(window, (str, bytes)) or not isinstance(window, (tuple, list)):
+        raise bad
+    if len(window) != 2:
+        raise bad
+    try:
+        t0, t1 = (check_positive(t, "training_window", allow_zero=True) for t in window)
+    except ValueError:
+        raise bad from None
+    if not t0 < t1:
+        raise bad
+    return t0, t1
+
+
 @dataclass(frozen=True)
 class DiagnosisConfig:
     """Settings of the diagnosis scheme (paper III.C defaults).
@@ -62,7 +80,8 @@ class DiagnosisConfig:
     forgetting : ForgettingSchedule or float
         The paper's variable forgetting factor, or a constant ``lambda`` (for comparison).
     window : int
-        Sliding-window length ``L`` (15).
+        Sliding-window length ``L`` (15), at least 2; a window longer than the monitored part
+        of a record is refused when the record is diagnosed.
     threshold : str, float or callable
         ``"paper"``: eq. (7) with the printed ``F = 12.97`` and ``n = L = 15``, ``a = 2``, times
         ``gain`` (35.76); ``"paper-F-only"``: ``12.97 * gain`` (15.56), the other reading;
@@ -81,14 +100,17 @@ class DiagnosisConfig:
     gain : float
         The paper's 1.2 "to reduce the false alarm rate".
     n_components : int or None
-        ``a``; None = percent-variance test at ``variance`` (the paper keeps ``a = 2``).
+        ``a``, from 1 to the number of ARX parameters ``m``; None = percent-variance test at
+        ``variance`` (the paper keeps ``a = 2``).
     variance : float
-        Percent-variance threshold (0.80).
+        Percent-variance threshold (0.80), in (0, 1].
     training : {"separate", "same-run"}
         Nominal samples from a separate fault-free run (seed ``training_seed``) or from the
         nominal region of each diagnosed run itself (before its fault).
     training_window : tuple of float
-        Nominal region [s] (40 s = end of start-up, 840 s = fault time: 2400 samples).
+        Nominal region ``(t0, t1)`` [s], ``0 <= t0 < t1`` (40 s = end of start-up, 840 s = fault
+        time: 2400 samples); the part of it inside the training record is used, which must hold
+        at least ``window`` samples (:func:`~fdi_repro.schemes.paper.nominal.train_nominal`).
     training_seed : int
         Seed of the separate fault-free training run.
     rearm : int
@@ -100,7 +122,8 @@ class DiagnosisConfig:
     arm : float or None
         Time [s] from which the detector runs; None = the end of the forgetting schedule's
         start-up (40 s; also for a constant ``lambda``, whose estimator converges from
-        ``theta = 0`` just the same).
+        ``theta = 0`` just the same).  An ``arm`` at or beyond the end of a diagnosed record
+        is refused then (the detector would never run).
     release : float or None
         After a detection onset, seconds the alarm must stay off before the estimator returns
         to its nominal law (see the module notes); None keeps the post-fault law.
@@ -162,13 +185,17 @@ class DiagnosisConfig:
             )
         check_probability(self.alpha, "alpha")
         check_positive(self.gain, "gain")
+        if self.n_components is not None:
+            a = check_int(self.n_components, "n_components", minimum=1)
+            if a > self.order.n_params:
+                raise ValueError(
+                    f"n_components must be <= m = {self.order.n_params} (the ARX parameters), "
+                    f"got {a}"
+                )
+        check_probability(self.variance, "variance", open_high=False)
         if self.training not in ("separate", "same-run"):
             raise ValueError(f"training must be 'separate' or 'same-run', got {self.training!r}")
-        t0, t1 = self.training_window
-        if not (0 <= t0 < t1):
-            raise ValueError(
-                f"training_window must be (t0, t1) with 0 <= t0 < t1, got {self.training_window}"
-            )
+        object.__setattr__(self, "training_window", _check_window(self.training_window))
         check_int(self.training_seed, "training_seed", minimum=0)
         check_int(self.rearm, "rearm", minimum=1)
         if self.isolation not in ("angle", "projection"):

@@ -6,6 +6,7 @@ with a trained nominal model and returns every signal of Figs. 2–3 (:class:`Di
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -98,6 +99,13 @@ def diagnose(
     Returns
     -------
     DiagnosisResult
+
+    Raises
+    ------
+    ValueError
+        If an argument has the wrong type, the models' sizes differ from ``cfg.order``, the
+        record's sampling period is not the nominal model's, or the detector would never run on
+        the record (``cfg.window`` or ``cfg.arm`` beyond its end).
     """
     if not isinstance(nominal, NominalModel):
         raise ValueError("nominal must be a NominalModel (see train_nominal)")
@@ -108,6 +116,14 @@ def diagnose(
     m = cfg.order.n_params
     if imx.m != m or nominal.pca.n_features != m:
         raise ValueError(f"imx and nominal must have m = {m} parameters")
+    if not isinstance(record, SimRecord):
+        raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
+    if not math.isclose(record.Ts, nominal.Ts, rel_tol=1e-9):
+        raise ValueError(
+            f"record is sampled at Ts = {record.Ts:g} s but the nominal model was trained at "
+            f"Ts = {nominal.Ts:g} s (its ARX parameters hold for that period only): train it "
+            "on a record of this period"
+        )
     loop = online_arx(record, nominal.pca, cfg, [nominal.limit], scores=True)
     assert loop.scores is not None  # asked for (scores=True)
     imx = InfluenceMatrix(imx.Omega, imx.names, nominal.theta_nom)

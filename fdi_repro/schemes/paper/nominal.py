@@ -38,12 +38,22 @@ class NominalModel:
         Detection threshold on ``cd``.
     samples : ndarray, shape (n, m)
         The nominal ``theta(k)`` used.
+    Ts : float
+        Sampling period [s] of the training record: the ARX parameters, hence the model, hold
+        for that period only, and :func:`~fdi_repro.schemes.paper.diagnosis.diagnose` refuses
+        a record of another.
     """
 
     pca: PCAModel
     theta_nom: np.ndarray
     limit: float
     samples: np.ndarray
+    Ts: float
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.pca, PCAModel):
+            raise ValueError(f"pca must be a PCAModel, got {type(self.pca).__name__}")
+        object.__setattr__(self, "Ts", check_positive(self.Ts, "Ts"))
 
 
 def threshold(
@@ -151,26 +161,53 @@ def open_loop_estimates(
     return theta
 
 
+def _check_fault_free(record: SimRecord, k0: int, k1: int, cfg: DiagnosisConfig) -> None:
+    """Refuse a record with a fault active in the training samples ``k0 .. k1 - 1``."""
+    faulty = np.flatnonzero(np.any(record.fault[:, k0:k1] != 0, axis=1))
+    if faulty.size:
+        i = int(faulty[0])
+        k = k0 + int(np.argmax(record.fault[i, k0:k1] != 0))
+        raise ValueError(
+            f"record: run {i} has a fault from {record.t[k]:g} s, inside the training_window "
+            f"{cfg.training_window} s: the nominal model is trained on fault-free samples "
+            "(a fault that starts at or after the window's end is accepted)"
+        )
+
+
 def train_nominal(record: SimRecord, cfg: DiagnosisConfig = DiagnosisConfig()) -> NominalModel:
     """Fit the nominal PCA model on the nominal region of a (fault-free) record.
 
     Parameters
     ----------
     record : SimRecord
-        One or more runs; the ``theta(k)`` of every run's nominal region are pooled.
+        One or more runs; the ``theta(k)`` of every run's nominal region
+        (``cfg.training_window``) are pooled.  A run whose fault starts at or after the end of
+        the window is accepted without a warning (its nominal region is fault-free: the
+        ``training="same-run"`` reading of III.C trains on exactly that); a fault active inside
+        the window is refused.
     cfg : DiagnosisConfig
 
     Returns
     -------
     NominalModel
+        With the record's sampling period ``Ts``.
+
+    Raises
+    ------
+    ValueError
+        If ``record`` is not a SimRecord, is too short for the training window, or has a fault
+        inside it.
     """
     if not isinstance(record, SimRecord):
         raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
+    if not isinstance(cfg, DiagnosisConfig):
+        raise ValueError(f"cfg must be a DiagnosisConfig, got {type(cfg).__name__}")
     Ts = record.Ts
     k0, k1 = _window_steps(cfg, Ts, record.y.shape[1])
+    _check_fault_free(record, k0, k1, cfg)
     samples = open_loop_estimates(record, cfg, keep_from=k0)[:, : k1 - k0]
     samples = samples.reshape(-1, cfg.order.n_params)
     pca = fit_pca(samples, n_components=cfg.n_components, variance=cfg.variance)
     # the "window" limit's autocorrelation comes from the first run's contiguous samples
     limit = threshold(cfg, pca.n_components, samples.shape[0], pca, samples[: k1 - k0])
-    return NominalModel(pca=pca, theta_nom=pca.mean.copy(), limit=limit, samples=samples)
+    return NominalModel(pca=pca, theta_nom=pca.mean.copy(), limit=limit, samples=samples, Ts=Ts)

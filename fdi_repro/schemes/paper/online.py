@@ -64,6 +64,28 @@ def _group_flags(
     return arr.copy()
 
 
+def _check_monitored(cfg: DiagnosisConfig, Ts: float, K: int, own_arm: bool) -> None:
+    """Refuse a configuration whose detector would never test a full window in ``K`` samples:
+    a ``window`` longer than the record, or (with the configuration's own arming) an ``arm``
+    too late for one full window before the end."""
+    start = cfg.order.start
+    if cfg.window > K - start:
+        raise ValueError(
+            f"window L = {cfg.window} is longer than the record: {K} samples with the ARX "
+            f"regressor complete from sample {start} (the detector's window would never fill)"
+        )
+    if not own_arm:
+        return
+    k = cfg.arm_step(Ts)
+    if k + cfg.window - 1 >= K:
+        what = f"arm = {cfg.arm:g} s" if cfg.arm is not None else "the end of the start-up"
+        raise ValueError(
+            f"arm: the detector armed at {k * Ts:g} s ({what}) needs {cfg.window} samples for "
+            f"its first window, but the record ends at {K * Ts:g} s (K = {K}): it would never "
+            "run; give an arm before the end of the record, or a longer record"
+        )
+
+
 def online_arx(
     record: SimRecord,
     pca: PCAModel,
@@ -152,6 +174,7 @@ def online_arx(
         raise ValueError(
             f"record is too short: {K} samples for an ARX regressor starting at {start}"
         )
+    _check_monitored(cfg, Ts, K, arm is None)
     if arm is None:
         arm_runs = np.full(N, cfg.arm_step(Ts), dtype=np.int64)
     elif np.ndim(arm) == 0:
