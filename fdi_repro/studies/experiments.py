@@ -12,6 +12,7 @@ the book and of ``fdi-repro reproduce`` is generated rather than typed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -28,11 +29,12 @@ from ..isolate.influence import (
 )
 from ..isolate.influence_matrix import InfluenceMatrix
 from ..loop.scenarios import FAULT_TIME, Scenario
-from ..loop.simulation import LoopConfig, simulate
+from ..loop.simulation import LoopConfig, SimRecord, simulate
 from ..schemes.paper.config import DiagnosisConfig
 from ..schemes.paper.diagnosis import DiagnosisResult, diagnose
 from ..schemes.paper.nominal import NominalModel, train_nominal
 from .metrics import run_metrics
+from .seeds import DEFAULT_SEED
 
 __all__ = [
     "FAULT_TIME",
@@ -50,9 +52,6 @@ __all__ = [
     "run_configs",
     "DEFAULT_SEED",
 ]
-
-#: Seed of the book's and the command's default runs.
-DEFAULT_SEED = 7
 
 #: The named experiments: the paper's two faults and the faults of its second influence vector,
 #: as :class:`fdi_repro.loop.scenarios.Scenario` (the same objects the Monte Carlo runs).
@@ -298,6 +297,7 @@ def nominal_model(
             theta_nom=np.array(study.theta_nom, copy=True),
             limit=nominal.limit,
             samples=nominal.samples,
+            Ts=nominal.Ts,
         )
     return nominal
 
@@ -329,7 +329,29 @@ def setup(
         Training record; default a fault-free run with ``diagnosis.training_seed``.
     theta_nom : {"rls-mean", "batch-ls"}
         See :data:`THETA_NOM`.
+
+    Raises
+    ------
+    ValueError
+        If an argument has the wrong type or value (checked before any simulation), or
+        ``nominal_record`` is sampled at another period than ``loop``.
     """
+    if not isinstance(loop, LoopConfig):
+        raise ValueError(f"loop must be a LoopConfig, got {type(loop).__name__}")
+    if not isinstance(diagnosis, DiagnosisConfig):
+        raise ValueError(f"diagnosis must be a DiagnosisConfig, got {type(diagnosis).__name__}")
+    if theta_nom not in THETA_NOM:
+        raise ValueError(f"theta_nom must be one of {THETA_NOM}, got {theta_nom!r}")
+    if nominal_record is not None:
+        if not isinstance(nominal_record, SimRecord):
+            raise ValueError(
+                f"nominal_record must be a SimRecord or None, got {type(nominal_record).__name__}"
+            )
+        if not math.isclose(nominal_record.Ts, loop.Ts, rel_tol=1e-9):
+            raise ValueError(
+                f"nominal_record is sampled at Ts = {nominal_record.Ts:g} s, the loop at "
+                f"Ts = {loop.Ts:g} s: the nominal model must be trained at the loop's period"
+            )
     spec = influence_spec(influence)
     if spec.depends_on_fault:
         raise ValueError(
