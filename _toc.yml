@@ -56,6 +56,7 @@ chapters:
         sections:
           - file: book/api/isolate/influence_matrix
           - file: book/api/isolate/influence
+          - file: book/api/isolate/influencespec
           - file: book/api/isolate/signatures
           - file: book/api/isolate/mahalanobis
       - file: book/api/schemes
@@ -80,9 +81,11 @@ chapters:
           - file: book/api/studies/results
           - file: book/api/studies/montecarlo
           - file: book/api/studies/summary
+          - file: book/api/studies/readingaxes
           - file: book/api/studies/readings
           - file: book/api/studies/readingrunner
           - file: book/api/studies/readingsearch
+          - file: book/api/studies/readingfiles
           - file: book/api/studies/information
           - file: book/api/studies/loopdelay
           - file: book/api/studies/outputs

@@ -31,7 +31,7 @@ STAGES = (
     ("schemes",),
     ("studies",),
     ("figures",),
-    ("explorer", "cli"),
+    ("explorer", "cli", "__main__"),
 )
 RANK = {name: i for i, names in enumerate(STAGES) for name in names}
 #: What the compiled engine may import besides the standard library and itself.
@@ -44,8 +44,6 @@ LONG_MODULES = {
     "container, the eq. (12)-(14) functions and the checks they share (3 lines over)",
     "studies/results.py": "the comparison with the paper: one rule per kind of row and the rows "
     "that apply them, read together when a row's status is questioned",
-    "studies/readings.py": "mostly data: the table of axes (each value citing the sentence of "
-    "the paper it reads) and the table of claims, beside the Reading they build",
     "studies/montecarlo.py": "the plan, the chunk runner and the orchestration over processes "
     "share the plan's private layout of stacked rows",
     "studies/metrics.py": "a catalogue of independent pure functions, one per measure, used as "

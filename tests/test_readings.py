@@ -9,6 +9,7 @@ import pytest
 from fdi_repro.isolate.influence import INFLUENCE_READINGS
 from fdi_repro.loop.simulation import LoopConfig
 from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.studies import readingfiles as RF
 from fdi_repro.studies import readingrunner as RR
 from fdi_repro.studies import readings as RD
 from fdi_repro.studies import readingsearch as RS
@@ -362,7 +363,7 @@ def test_search_refuses_overlapping_validation_seeds():
 
 def test_search_json_and_csv_shapes():
     sr = RS.search((0, 1), {"isolate": ("alarm", "latched")}, validation_seeds=(), progress=False)
-    d = RS.search_json(sr)
+    d = RF.search_json(sr)
     assert d["axes"] == {"isolate": ["alarm", "latched"]}
     assert len(d["readings"]) == 2
     for r in d["readings"]:
@@ -370,8 +371,8 @@ def test_search_json_and_csv_shapes():
         assert set(r["claims"]) == set(RD.CLAIM_IDS)
         assert all(0.0 <= v <= 1.0 for v in r["claims"].values())
     assert set(d["best"]["per_claim"]) == set(RD.CLAIM_IDS)
-    rows = list(RS.search_csv_rows(sr))
-    assert rows[0][:5] == list(RS.CSV_HEAD) and rows[0][-6:] == list(RS.CSV_TAIL)
+    rows = list(RF.search_csv_rows(sr))
+    assert rows[0][:5] == list(RF.CSV_HEAD) and rows[0][-6:] == list(RF.CSV_TAIL)
     assert len(rows) == 1 + 2 * len(RD.CLAIM_IDS)
 
 

@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from ..studies.outputs import atomic_write, write_json
+from ..studies.readingfiles import search_csv_rows, search_json
 from ..studies.readings import AXES, CLAIM_IDS, HOLD, PAPER_CLAIMS, default_reading
-from ..studies.readingsearch import SearchResult, marginal_effects, search_csv_rows, search_json
+from ..studies.readingsearch import SearchResult, marginal_effects
 
 __all__ = ["plot_heatmap", "plot_marginals", "marginal_table", "write_outputs"]
 

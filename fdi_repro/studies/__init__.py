@@ -14,9 +14,10 @@ Modules:
   same records);
 * :mod:`~fdi_repro.studies.summary`: the Monte Carlo's summaries, with their uncertainty, and
   its files;
-* :mod:`~fdi_repro.studies.readings`, :mod:`~fdi_repro.studies.readingrunner`,
-  :mod:`~fdi_repro.studies.readingsearch`: which reading of the paper? the space of readings,
-  the runner that scores one, and the search over them;
+* :mod:`~fdi_repro.studies.readingaxes`, :mod:`~fdi_repro.studies.readings`,
+  :mod:`~fdi_repro.studies.readingrunner`, :mod:`~fdi_repro.studies.readingsearch`: which
+  reading of the paper? the space of readings (its axes), a reading and its claims, the runner
+  that scores one, and the search over them;
 * :mod:`~fdi_repro.studies.information`: how much ``r`` and ``y`` alone say about ``R`` against
   ``Kp``;
 * :mod:`~fdi_repro.studies.loopdelay`: the loop-delay question;

@@ -23,6 +23,9 @@ far beyond any budget.  :func:`search` therefore runs stated stages (never an ar
 With ``axes`` whose full factorial fits in ``max_factorial``, that factorial is run instead of
 stages 1-4.  Each reading is scored by :class:`fdi_repro.studies.readingrunner.Runner`.
 
+The files of a search (``readings.json``, ``readings.csv``) are written from its
+:class:`SearchResult` by :mod:`fdi_repro.studies.readingfiles`.
+
 The default
 -----------
 The package's default should be the reading most consistent with the paper.  A reading is
@@ -56,8 +59,6 @@ from .readings import (
     AXES,
     AXIS_NAMES,
     CLAIM_IDS,
-    CLAIMS,
-    HOLD,
     PAPER_CLAIMS,
     SCREEN_EFFECT,
     Reading,
@@ -66,6 +67,7 @@ from .readings import (
     default_reading,
     score,
 )
+from .seeds import VALIDATION_SEED0
 
 __all__ = [
     "search",
@@ -78,8 +80,7 @@ __all__ = [
     "dominates",
     "WORSE",
     "load_state",
-    "search_json",
-    "search_csv_rows",
+    "check_state",
 ]
 
 
@@ -312,14 +313,28 @@ def _state(results, validation, stages, seeds, vseeds, axes) -> dict:
 def _known(state: Mapping) -> tuple[dict, dict]:
     if not state:
         return {}, {}
+    if not isinstance(state, Mapping):
+        raise ValueError(f"done must be a checkpoint (a dict), got {type(state).__name__}")
     if list(state.get("claim_ids", [])) != list(CLAIM_IDS):
         raise ValueError("done: the checkpoint scores other claims; run the search afresh")
-    base = state["base"]
-    out = []
-    for part in ("results", "validation"):
-        rs = [ReadingResult.from_json(d, base) for d in state.get(part, [])]
-        out.append({r.reading.key: r for r in rs})
+    try:
+        base = state["base"]
+        out = []
+        for part in ("results", "validation"):
+            rs = [ReadingResult.from_json(d, base) for d in state.get(part, [])]
+            out.append({r.reading.key: r for r in rs})
+    except (KeyError, TypeError, ValueError, AttributeError, IndexError) as exc:
+        raise ValueError(
+            f"done: not a complete checkpoint of a search ({type(exc).__name__}: {exc})"
+        ) from None
     return out[0], out[1]
+
+
+def check_state(state: Mapping) -> Mapping:
+    """``state`` if it is a checkpoint :func:`search` can resume from (``done``), else
+    ValueError starting with ``"done:"``; the readings are read as :func:`search` reads them."""
+    _known(state)
+    return state
 
 
 def load_state(
@@ -372,8 +387,9 @@ def search(
         Largest factorial stage.
     validation_seeds : sequence of int, optional
         Fresh seeds on which the finalists are re-run (the best of thousands of readings on
-        the same seeds is biased upwards); default ``10000, 10001, ...``, as many as ``seeds``
-        and at least 200; empty = no validation.
+        the same seeds is biased upwards); default ``10000, 10001, ...``
+        (:data:`~fdi_repro.studies.seeds.VALIDATION_SEED0` on), as many as ``seeds`` and at
+        least 200; empty = no validation.
     finalists : int
         Finalists per class (:func:`_finalists`).
     done : dict, optional
@@ -385,7 +401,9 @@ def search(
         Called with the state of the search (JSON-ready: the readings evaluated so far, each
         with the axes that differ from the default and the ``[k, n]`` of each claim; the
         validations; the design so far; see :func:`load_state`) every ``checkpoint_every``
-        seconds and at the end of each stage.
+        seconds, at the end of each stage, and when a ``KeyboardInterrupt`` stops a stage
+        (then the interrupt propagates): a search interrupted at any time resumes from the
+        readings it completed.
     """
     from tqdm.auto import tqdm
 
@@ -394,7 +412,7 @@ def search(
     max_factorial = check_int(max_factorial, "max_factorial", minimum=1)
     runner = Runner(seeds)
     vseeds = (
-        tuple(10_000 + i for i in range(max(200, len(runner.seeds))))
+        tuple(VALIDATION_SEED0 + i for i in range(max(200, len(runner.seeds))))
         if validation_seeds is None
         else tuple(validation_seeds)
     )
@@ -420,14 +438,18 @@ def search(
     def run(readings: Sequence[Reading], stage: str) -> list[ReadingResult]:
         t1 = time.perf_counter()
         out = []
-        for r in tqdm(_order(readings), desc=stage, disable=not progress, leave=False):
-            if r.key not in have:
-                res = known.get(r.key)
-                res = runner.evaluate(r, stage) if res is None else replace(res, stage=stage)
-                have[r.key] = res
-                results.append(res)
-            out.append(have[r.key])
-            save()
+        try:
+            for r in tqdm(_order(readings), desc=stage, disable=not progress, leave=False):
+                if r.key not in have:
+                    res = known.get(r.key)
+                    res = runner.evaluate(r, stage) if res is None else replace(res, stage=stage)
+                    have[r.key] = res
+                    results.append(res)
+                out.append(have[r.key])
+                save()
+        except KeyboardInterrupt:
+            save(force=True)  # the readings completed so far, then stop
+            raise
         name = stage.split(" ")[0]
         timing[name] = timing.get(name, 0.0) + time.perf_counter() - t1
         return out
@@ -435,9 +457,11 @@ def search(
     size = math.prod(len(v) for v in axes.values())
     base = default_reading()
     ref = run([base], "reference")[0]
+    save(force=True)
     if size <= max_factorial:
         run(factorial(axes, base), "factorial")
         stages["factorial"] = {"axes": list(axes), "readings": size, "left_out": []}
+        save(force=True)
     else:
         # 1. screening: one axis at a time from the default
         screen = run(one_axis_changes(base, axes), "screening")
@@ -532,11 +556,15 @@ def search(
     if vseeds:
         vrunner = Runner(vseeds)
         fin = _finalists(results, finalists)
-        for r in tqdm(_order(fin), desc="validation", disable=not progress, leave=False):
-            validation[r.key] = (
-                vknown[r.key] if r.key in vknown else vrunner.evaluate(r, "validation")
-            )
-            save()
+        try:
+            for r in tqdm(_order(fin), desc="validation", disable=not progress, leave=False):
+                validation[r.key] = (
+                    vknown[r.key] if r.key in vknown else vrunner.evaluate(r, "validation")
+                )
+                save()
+        except KeyboardInterrupt:
+            save(force=True)
+            raise
         stages["validation"] = {"readings": len(fin), "seeds": len(vseeds)}
         timing["validation"] = time.perf_counter() - t1
     stages["runtime_s"] = timing
@@ -551,94 +579,3 @@ def search(
         stages=stages,
         runtime_s=time.perf_counter() - t0,
     )
-
-
-# =============================================================================== outputs
-def search_json(result: SearchResult, top: int = 10) -> dict:
-    """The content of ``readings.json``.
-
-    Keys: ``axes`` (name -> values), ``axis_notes`` (each axis' section, quoted sentence and
-    what each value reads), ``claims`` (each claim's statement and rule), ``readings`` (every
-    reading evaluated: ``axes`` name -> value, ``claims`` claim id -> fraction of seeds), and
-    ``validation`` (the finalists on the validation seeds), ``best`` (``per_claim``: the
-    readings with the highest fraction of each claim; ``holding``: how many readings of each
-    class make each claim hold; ``overall``: the best reading of each class; ``default``: the
-    reading that should be the default, and ``current_default``), ``design`` (what each stage
-    ran), ``seeds``, ``validation_seeds``, ``runtime_s``.
-    """
-    readings = [r.to_json() | {"literal": r.reading.literal} for r in result.results]
-    validation = [r.to_json() | {"literal": r.reading.literal} for r in result.validation.values()]
-    per_claim = {}
-    holding = {}
-    for c in CLAIM_IDS:
-        best = result.best_per_claim(c)
-        per_claim[c] = {
-            "fraction": best[0].claims[c].fraction,
-            "n_readings": len(best),
-            "readings": [r.reading.as_dict() for r in best[:top]],
-            "labels": [r.reading.label for r in best[:top]],
-        }
-        holding[c] = {cls: len(result.holding(c, cls)) for cls in CLASSES}
-    overall = {}
-    for cls in CLASSES:
-        b = result.best(cls)
-        overall[cls] = None if b is None else b.to_json() | {"literal": b.reading.literal}
-    cur = result.validation.get(default_reading().key, result.reference)
-    return {
-        "axes": {n: list(v) for n, v in result.axes.items()},
-        "axis_notes": {
-            n: {
-                "section": AXES[n].section,
-                "quote": AXES[n].quote,
-                "values": {
-                    v.key: {"reading": v.reading, "contradicts": v.contradicts}
-                    for v in AXES[n].values
-                },
-            }
-            for n in result.axes
-        },
-        "claims": [
-            {
-                "id": c.id,
-                "section": c.section,
-                "statement": c.statement,
-                "rule": c.rule,
-                "paper": c.paper,
-            }
-            for c in CLAIMS
-        ],
-        "hold": HOLD,
-        "worse": WORSE,
-        "seeds": list(result.seeds),
-        "validation_seeds": list(result.validation_seeds),
-        "design": result.stages,
-        "runtime_s": result.runtime_s,
-        "readings": readings,
-        "validation": validation,
-        "best": {
-            "per_claim": per_claim,
-            "holding": holding,
-            "overall": overall,
-            "default": result.default_candidate().to_json(),
-            "current_default": cur.to_json(),
-        },
-    }
-
-
-#: Columns of ``readings.csv`` before the axes.
-CSV_HEAD = ("reading", "label", "stage", "oracle", "literal")
-#: Columns of ``readings.csv`` after the axes.
-CSV_TAIL = ("claim", "fraction", "k", "n", "ci_low", "ci_high")
-
-
-def search_csv_rows(result: SearchResult) -> Iterable[list]:
-    """Rows of ``readings.csv``: one per reading x claim (header first)."""
-    names = list(result.axes) + [n for n in AXIS_NAMES if n not in result.axes]
-    yield list(CSV_HEAD) + names + list(CSV_TAIL)
-    for i, r in enumerate(result.results):
-        head = [i, r.reading.label, r.stage, r.reading.oracle, r.reading.literal]
-        vals = [r.reading[n] for n in names]
-        for c in CLAIM_IDS:
-            cs = r.claims[c]
-            lo, hi = cs.ci
-            yield head + vals + [c, f"{cs.fraction:.4f}", cs.k, cs.n, f"{lo:.4f}", f"{hi:.4f}"]
