@@ -11,7 +11,15 @@ evaluation of the "Beyond the paper" chapter.
 readings of the paper (:mod:`fdi_repro.studies.readings`) and writes ``readings.csv``,
 ``readings.json``, ``heatmap.png`` and ``marginals.png`` into ``DIR``.
 
-Bad arguments exit with status 2 and a one-line message (no traceback).
+Exit status: 0 on success; 2 when the command line is wrong (an option's value, an ``--out``
+that cannot be written, a ``--resume`` checkpoint of another search, a Monte Carlo whose
+per-run table would not fit in memory), checked before any work; 1 when the work fails (a file
+that cannot be read or written, a corrupt checkpoint, memory); 130 when interrupted (Ctrl-C).
+Errors are one line on standard error (no traceback).
+
+``--help``, ``--version`` and argument errors answer without importing the numerical stack
+(python-control, numba, scipy, matplotlib): the parser reads its choices from modules of pure
+constants and the commands import the rest when they run.
 """
 
 from __future__ import annotations
@@ -20,13 +28,87 @@ import argparse
 import os
 import sys
 import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 __all__ = ["main", "build_parser"]
 
 DEFAULT_OUT = "fdi-repro-output"
+#: Exit status of an interrupted command (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
+#: Upper bound of the memory [bytes] one row (one run x variant) of the Monte Carlo's per-run
+#: table takes at its peak, while the chunks' columns are joined into it: three copies of its
+#: columns, its strings and the ROC scores, about 1 kB a row with the default plan
+#: (``tests/test_montecarlo.py`` measures a real table against this bound).
+MC_BYTES_PER_ROW = 2048
+
+
+class _Failure(Exception):
+    """The work of a command failed (exit status 1, not the command line's fault)."""
+
+
+@contextmanager
+def _work() -> Iterator[None]:
+    """The work of a command: a ValueError or RuntimeError raised inside is a failure of the
+    run (exit 1); before it, a ValueError is an error of the command line (exit 2)."""
+    try:
+        yield
+    except (ValueError, TypeError, RuntimeError) as exc:
+        raise _Failure(str(exc)) from exc
+
+
+def _writable(out: str, option: str = "--out") -> Path:
+    """``out`` as a directory that exists (created if needed) and accepts a new file, checked
+    before the work (so that an unwritable ``--out`` does not lose a run); ValueError naming
+    ``option`` otherwise."""
+    import tempfile
+
+    path = Path(out)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise ValueError(f"{option}: cannot write into {path}: {reason}") from None
+    return path
+
+
+def _available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux ``MemAvailable``; else the free
+    physical pages), None when the system does not say."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def _check_table_fits(runs: int, n_scenarios: int, n_variants: int, available: int | None) -> None:
+    """Refuse (ValueError naming ``--runs``) a Monte Carlo whose per-run table would not fit in
+    ``available`` bytes: ``runs x scenarios x variants`` rows of :data:`MC_BYTES_PER_ROW`."""
+    if available is None:
+        return
+    rows = runs * n_scenarios * n_variants
+    need = rows * MC_BYTES_PER_ROW
+    if need > available:
+        limit = available // (MC_BYTES_PER_ROW * n_scenarios * n_variants)
+        raise ValueError(
+            f"--runs: {runs} runs x {n_scenarios} scenarios x {n_variants} variants need about "
+            f"{need / 2**30:.3g} GiB for the per-run table, more than the "
+            f"{available / 2**30:.3g} GiB available: at most {limit} runs fit (or give fewer "
+            "--scenarios or --variants)"
+        )
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -40,12 +122,54 @@ def _say(msg: str) -> None:
     print(msg, flush=True)
 
 
+def _version() -> str:
+    """The installed distribution's version (``unknown`` when run from a bare checkout)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fdi-repro")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the distribution's version, read from its metadata only when asked."""
+
+    def __init__(
+        self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None
+    ):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        parser.exit(0, f"{parser.prog} {_version()}\n")
+
+
+def _axes_help() -> str:
+    """The epilog of ``fdi-repro readings --help``: every axis and its values."""
+    import textwrap
+
+    from .studies.readingaxes import AXES
+
+    lines = ["axes and their values (the first is the default; --axes NAME=V1,V2 picks some):"]
+    for a in AXES.values():
+        lines += textwrap.wrap(
+            ", ".join(a.keys),
+            width=88,
+            initial_indent=f"  {a.name:<16} ",
+            subsequent_indent=" " * 19,
+            break_on_hyphens=False,
+        )
+    return "\n".join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    from .isolate.influence import INFLUENCE_READINGS
+    # Modules of constants only: --help and argument errors must not import the numerical stack.
+    from .isolate.influencespec import INFLUENCE_READINGS
     from .schemes.paper.config import THRESHOLDS
-    from .studies.experiments import DEFAULT_SEED
+    from .studies.seeds import DEFAULT_SEED
 
     p = _OneLineParser(prog="fdi-repro", description=__doc__.split("\n\n")[0])
+    p.add_argument("--version", action=_VersionAction, help="show the version and exit")
     sub = p.add_subparsers(dest="command", parser_class=_OneLineParser)
     r = sub.add_parser(
         "reproduce",
@@ -90,9 +214,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="diagnosis scheme: the paper's (default), or the structured scheme of "
         "the chapter 'A diagnosis that works' (writes its own results and figures)",
     )
+    r.add_argument("--quiet", action="store_true", help="no progress bar or progress messages")
     m = sub.add_parser("montecarlo", help="Monte Carlo evaluation of the diagnosis scheme")
     _montecarlo_arguments(m)
-    g = sub.add_parser("readings", help="search the readings of the paper over many seeds")
+    g = sub.add_parser(
+        "readings",
+        help="search the readings of the paper over many seeds",
+        epilog=_axes_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     g.add_argument(
         "--seeds",
         type=int,
@@ -110,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="AXIS[=V1,V2]",
         help="axes to search, each with all its values or the values given "
-        "(default: every axis; the others stay at their default)",
+        "(default: every axis; the others stay at their default; the axes are listed below)",
     )
     g.add_argument(
         "--max-factorial",
@@ -155,10 +285,8 @@ def _readings(args: argparse.Namespace) -> int:
     import json
 
     from ._validate import check_int
-    from .figures.readings import write_outputs
-    from .studies.outputs import write_json
-    from .studies.readings import AXES, check_axes
-    from .studies.readingsearch import search
+    from .studies.readingaxes import AXES, check_axes
+    from .studies.seeds import VALIDATION_SEED0
 
     n = check_int(args.seeds, "--seeds", minimum=1)
     mf = check_int(args.max_factorial, "--max-factorial", minimum=1)
@@ -175,40 +303,51 @@ def _readings(args: argparse.Namespace) -> int:
         vseeds = None
     else:
         nv = check_int(args.validation_seeds, "--validation-seeds", minimum=0)
-        vseeds = [10_000 + i for i in range(nv)]
-    out = Path(args.out)
+        vseeds = [VALIDATION_SEED0 + i for i in range(nv)]
+    out = _writable(args.out)
     ck = out / "readings-checkpoint.json"
     meta = {"seeds": seeds, "validation_seeds": vseeds, "axes": axes, "max_factorial": mf}
     done = None
-    if args.resume and ck.exists():
-        saved = json.loads(ck.read_text())
-        if saved.get("meta") != json.loads(json.dumps(meta)):
-            raise ValueError(
-                f"--resume: {ck} is from a search with other --seeds, --axes, "
-                "--max-factorial or --validation-seeds"
+    if args.resume:
+        done = _read_checkpoint(ck, json.loads(json.dumps(meta)))
+        if done is None:
+            _say(f"fdi-repro: no checkpoint in {out}: the search starts afresh")
+        else:
+            _say(
+                f"fdi-repro: resuming: {len(done.get('results', {}))} readings and "
+                f"{len(done.get('validation', {}))} validations already done"
             )
-        done = saved
-        _say(
-            f"fdi-repro: resuming: {len(saved.get('results', {}))} readings and "
-            f"{len(saved.get('validation', {}))} validations already done"
-        )
+
+    from .figures.readings import write_outputs
+    from .studies.outputs import write_json
+    from .studies.readingsearch import search
 
     def checkpoint(state):
         write_json(ck, {"meta": meta} | state)
 
-    res = search(
-        seeds,
-        axes,
-        max_factorial=mf,
-        validation_seeds=vseeds,
-        done=done,
-        progress=not args.quiet,
-        checkpoint=checkpoint,
-    )
-    paths = write_outputs(res, out, plots=not args.no_plots)
+    try:
+        with _work():
+            res = search(
+                seeds,
+                axes,
+                max_factorial=mf,
+                validation_seeds=vseeds,
+                done=done,
+                progress=not args.quiet,
+                checkpoint=checkpoint,
+            )
+            paths = write_outputs(res, out, plots=not args.no_plots)
+    except KeyboardInterrupt:
+        if ck.exists():
+            print(
+                f"fdi-repro: the readings completed are saved in {ck}; the same command with "
+                "--resume goes on from them",
+                file=sys.stderr,
+            )
+        raise
     best = res.best("any")
     if best is None:  # an empty search has no best reading
-        raise ValueError("no reading was evaluated (every reading was already done?)")
+        raise _Failure("no reading was evaluated (every reading was already done?)")
     dflt = res.default_candidate()
     _say(
         f"{len(res.results)} readings x {len(seeds)} seeds in {res.runtime_s:.1f} s; best "
@@ -219,10 +358,42 @@ def _readings(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_checkpoint(ck: Path, meta: dict) -> dict | None:
+    """The checkpoint ``ck`` of an interrupted search with these settings (``meta``), None if
+    there is none; ValueError (exit 2) if it is of another search, :class:`_Failure` (exit 1)
+    naming the file if it is truncated or corrupt."""
+    import json
+
+    from .studies.readingsearch import check_state
+
+    if not ck.exists():
+        return None
+    restart = (
+        "delete it to start the search afresh (the readings it held are run again), or give "
+        "another --out"
+    )
+    try:
+        saved = json.loads(ck.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:  # json.JSONDecodeError is a ValueError
+        raise _Failure(f"--resume: {ck} is truncated or corrupt ({exc}): {restart}") from None
+    if not isinstance(saved, dict) or "meta" not in saved:
+        raise _Failure(f"--resume: {ck} is not a checkpoint of fdi-repro readings: {restart}")
+    if saved["meta"] != meta:
+        raise ValueError(
+            f"--resume: {ck} is from a search with other --seeds, --axes, "
+            "--max-factorial or --validation-seeds"
+        )
+    try:
+        check_state(saved)
+    except ValueError as exc:
+        raise _Failure(f"--resume: {ck} is truncated or corrupt ({exc}): {restart}") from None
+    return saved
+
+
 def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``fdi-repro montecarlo``."""
     from .schemes.variants import VARIANTS
-    from .studies.experiments import DEFAULT_SEED
+    from .studies.seeds import DEFAULT_SEED
 
     parser.add_argument("--runs", type=int, default=1000, help="runs per scenario (default 1000)")
     parser.add_argument(
@@ -299,11 +470,14 @@ def _montecarlo(args: argparse.Namespace) -> int:
     scen = DEFAULT_SCENARIOS if scen is None else check_scenarios(scen)
     var = DEFAULT_VARIANTS if var is None else check_variants(var)
     roc_window = check_positive(args.roc_window, "--roc-window")
-    plan = build_plan(scen, var, roc=True, roc_window=roc_window)
-    res = run_montecarlo(
-        runs, seed=seed, workers=workers, chunk_size=chunk, plan=plan, progress=not args.quiet
-    )
-    paths = write_outputs(res, args.out, plots=not args.no_plots)
+    _check_table_fits(runs, len(scen), len(var), _available_memory())
+    out = _writable(args.out)
+    with _work():
+        plan = build_plan(scen, var, roc=True, roc_window=roc_window)
+        res = run_montecarlo(
+            runs, seed=seed, workers=workers, chunk_size=chunk, plan=plan, progress=not args.quiet
+        )
+        paths = write_outputs(res, out, plots=not args.no_plots)
     print(headline(paths["summary"]))
     print(
         f"{runs * len(plan.scenarios)} runs in {res.elapsed_s:.1f} s; wrote "
@@ -315,43 +489,83 @@ def _montecarlo(args: argparse.Namespace) -> int:
 def _reproduce(args: argparse.Namespace) -> int:
     # Saving PNGs needs no screen; choose the file backend unless the caller chose one.
     os.environ.setdefault("MPLBACKEND", "Agg")
-    from . import figures
-    from .loop.scenarios import fault_label
+    from ._validate import check_int
+
+    # the checks that need no simulation first: a wrong option answers at once
+    check_int(args.seed, "--seed", minimum=0)
+    if args.delay is not None:
+        check_int(args.delay, "--delay", minimum=0)
+    _writable(args.out)
     from .loop.simulation import LoopConfig
     from .schemes.paper.config import DiagnosisConfig
-    from .studies.outputs import write_text
-    from .studies.results import comparison_markdown, dumps, reproduce
 
-    if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    loop = LoopConfig() if args.delay is None else LoopConfig(delay=args.delay)
+    try:
+        loop = LoopConfig() if args.delay is None else LoopConfig(delay=args.delay)
+    except ValueError as exc:
+        raise ValueError(f"--{exc}") from None
     if args.scheme == "structured":
         return _reproduce_structured(args, loop)
     diag = DiagnosisConfig(threshold=args.threshold, training=args.training)
+    return _reproduce_paper(args, loop, diag)
+
+
+def _steps(names: list[str], quiet: bool):
+    """A progress bar over named steps (tqdm, on standard error; none with ``--quiet`` or when
+    standard error is not a terminal)."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=len(names), desc=names[0], unit="step", disable=True if quiet else None)
+
+
+def _reproduce_paper(args: argparse.Namespace, loop, diag) -> int:
+    """``reproduce`` with the paper's scheme: results, comparison table and figures 1-5, each
+    file written atomically."""
+    from . import figures
+    from .loop.scenarios import fault_label
+    from .studies.outputs import atomic_path, write_text
+    from .studies.results import comparison_markdown, dumps, reproduce
+
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    _say(
-        f"fdi-repro: reproducing with seed {args.seed}, loop delay d = {loop.delay}, "
-        f"threshold '{args.threshold}', influence '{args.influence}'"
-    )
-    _say("  off-line: nominal PCA model and influence matrix; on-line: F1a and F1b ...")
-    rep = reproduce(args.seed, loop, diag, args.influence)
-    write_text(out / "results.json", dumps(rep))
-    write_text(out / "comparison.md", comparison_markdown(rep))
-    _say(f"  wrote {out / 'results.json'} and {out / 'comparison.md'}")
-    _say("  drawing figures 1-5 ...")
-    res = rep.result
-    figures.save(figures.fig1_block_diagram(), out / "fig1.png")
-    figures.save(figures.fig2(res, 0), out / "fig2.png")
-    figures.save(figures.fig3(res, 1), out / "fig3.png")
-    figures.save(figures.fig4_scores(res, 1), out / "fig4.png")
-    figures.save(figures.fig5_influence(res, 1), out / "fig5.png")
+    if not args.quiet:
+        _say(
+            f"fdi-repro: reproducing with seed {args.seed}, loop delay d = {loop.delay}, "
+            f"threshold '{args.threshold}', influence '{args.influence}'"
+        )
+    # each figure from the diagnosis result of F1a (run 0) and F1b (run 1)
+    drawings: list[tuple[str, Callable[[Any], Any]]] = [
+        ("fig1.png", lambda res: figures.fig1_block_diagram()),
+        ("fig2.png", lambda res: figures.fig2(res, 0)),
+        ("fig3.png", lambda res: figures.fig3(res, 1)),
+        ("fig4.png", lambda res: figures.fig4_scores(res, 1)),
+        ("fig5.png", lambda res: figures.fig5_influence(res, 1)),
+    ]
+    names = ["off-line model, F1a and F1b (and the status seeds)", "results"]
+    names += [name for name, _ in drawings]
+    bar = _steps(names, args.quiet)
+    try:
+        with _work():
+            rep = reproduce(args.seed, loop, diag, args.influence)
+            bar.update()
+            bar.set_description(names[1])
+            write_text(out / "results.json", dumps(rep))
+            write_text(out / "comparison.md", comparison_markdown(rep))
+            bar.update()
+            for i, (name, draw) in enumerate(drawings):
+                bar.set_description(names[2 + i])
+                with atomic_path(out / name) as tmp:
+                    figures.save(draw(rep.result), tmp)
+                bar.update()
+    finally:
+        bar.close()
     for name, sm in rep.summaries.items():
         iso = fault_label(sm.isolated_parameter, sm.isolated_sign or 0)
         dd = "undetected" if sm.detection_delay_s is None else f"{sm.detection_delay_s:.1f} s"
         _say(f"  {name}: detection delay {dd}, isolated {iso}")
-    _say(f"fdi-repro: done in {time.perf_counter() - t0:.1f} s; outputs in {out}/")
+    _say(
+        f"fdi-repro: done in {time.perf_counter() - t0:.1f} s; wrote results.json, "
+        f"comparison.md, fig1.png ... fig5.png in {out}/"
+    )
     return 0
 
 
@@ -448,22 +662,40 @@ def _reproduce_structured(args: argparse.Namespace, loop) -> int:
     return 0
 
 
+#: The commands: name -> the function that runs it (returns the exit status).
+_COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "reproduce": _reproduce,
+    "montecarlo": _montecarlo,
+    "readings": _readings,
+}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``fdi-repro`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 0
+    """Entry point of the ``fdi-repro`` console script; returns the exit status (see the
+    module notes)."""
     try:
-        if args.command == "reproduce":
-            return _reproduce(args)
-        if args.command == "readings":
-            return _readings(args)
-        return _montecarlo(args)
-    except (ValueError, OSError) as exc:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 0
+        return _COMMANDS[args.command](args)
+    except KeyboardInterrupt:
+        print("fdi-repro: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (_Failure, OSError, MemoryError) as exc:
+        print(f"fdi-repro: error: {_message(exc)}", file=sys.stderr)
+        return 1
+    except ValueError as exc:
         print(f"fdi-repro: error: {exc}", file=sys.stderr)
         return 2
+
+
+def _message(exc: BaseException) -> str:
+    """One line for an error of the work (a MemoryError has no message of its own)."""
+    if isinstance(exc, MemoryError):
+        return "out of memory" + (f" ({exc})" if str(exc) else "")
+    return str(exc) or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -294,6 +294,8 @@ def explore(
     if not isinstance(threshold, str) or threshold not in THRESHOLDS:
         raise ValueError(f"threshold must be one of {THRESHOLDS}, got {threshold!r}")
     influence = check_choices(influence, "influence", FAULT_PARAMETERS, "parameter")
+    if cache is not None and not isinstance(cache, SetupCache):
+        raise ValueError(f"cache must be a SetupCache or None, got {type(cache).__name__}")
     s = (cache if cache is not None else SetupCache()).get(loop.delay, threshold, influence)
     cfg = s.loop.nominal()
     if parameter is not None:

@@ -148,6 +148,8 @@ def test_setup_cache_keys_on_delay_threshold_influence():
         (dict(influence=()), "influence"),
         (dict(influence=("R", "Q")), "influence"),
         (dict(influence=("R", "R")), "influence"),
+        (dict(parameter=["R"]), "parameter"),
+        (dict(cache={}), "cache"),
     ],
 )
 def test_bad_input_names_the_argument(kwargs, name):

@@ -306,6 +306,23 @@ def test_outputs_and_cli(result, tmp_path, capsys):
     assert "95 % Wilson intervals" in capsys.readouterr().out
 
 
+def test_the_commands_memory_bound_covers_the_per_run_table(result):
+    """``fdi-repro montecarlo`` refuses a run whose table would not fit with
+    ``cli.MC_BYTES_PER_ROW`` bytes a row: measured here on a real table, at its peak (the
+    chunks' columns, the per-variant parts and the joined table: three copies of the columns)
+    with the string objects its object columns hold and the ROC scores."""
+    import sys
+
+    rows = len(result.table["variant"])
+    columns = sum(v.nbytes for v in result.table.values())
+    strings = {
+        id(x): sys.getsizeof(x) for v in result.table.values() if v.dtype == object for x in v
+    }
+    roc = sum(a.nbytes for d in result.roc.values() for a in d.values())
+    per_row = (3 * columns + sum(strings.values()) + roc) / rows
+    assert 500 < per_row <= cli.MC_BYTES_PER_ROW
+
+
 def test_an_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
     import fdi_repro.studies.summary as ms
 

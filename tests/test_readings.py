@@ -1,6 +1,7 @@
 """The readings search (fdi_repro.studies.readings): the axes, the claims' rules on constructed
 runs, the runner against results.reproduce run by hand, the design and its resumption."""
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -182,6 +183,15 @@ def test_bad_axes_name_the_valid_ones(spec, needle):
     assert needle in str(err.value)
 
 
+def test_check_axes_takes_one_name_or_one_value_whole():
+    """A bare string is one axis (or one value), never its letters."""
+    assert RD.check_axes("delay") == {"delay": ("5", "4", "6")}
+    assert RD.check_axes({"reference": "0.25"}) == {"reference": ("0.25",)}
+    assert RD.check_axes(["delay"]) == RD.check_axes("delay")
+    with pytest.raises(ValueError, match=r"^axes: unknown axis 'dlay'; valid: delay, "):
+        RD.check_axes("dlay")
+
+
 def test_design_helpers():
     fac = RS.factorial({"isolate": ("alarm", "latched"), "deviation": ("sample", "window")})
     assert len(fac) == 4 and len({r.key for r in fac}) == 4
@@ -356,6 +366,67 @@ def test_search_stages_and_resume(monkeypatch):
     assert loaded.default_candidate().reading == sr.default_candidate().reading
 
 
+def test_a_small_factorial_is_saved_after_each_stage():
+    """Without the periodic saves (every 1e9 s) the state is saved after the reference
+    reading, after the factorial stage (it saved nothing before issue 16) and at the end."""
+    states = []
+    RS.search(
+        (0, 1),
+        {"isolate": ("latched", "alarm")},
+        validation_seeds=(),
+        progress=False,
+        checkpoint=states.append,
+        checkpoint_every=1e9,
+    )
+    assert [len(st["results"]) for st in states] == [1, 2, 2]
+    assert "factorial" not in states[0]["design"] and "factorial" in states[1]["design"]
+    assert "total_s" in states[2]["design"]
+
+
+def test_an_interrupted_search_saves_what_it_completed(monkeypatch):
+    states = []
+    orig = RR.Runner.evaluate
+    calls = []
+
+    def interrupted(self, reading, stage=""):
+        calls.append(reading.key)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return orig(self, reading, stage)
+
+    monkeypatch.setattr(RR.Runner, "evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        RS.search(
+            (0, 1),
+            AX,
+            max_factorial=8,
+            validation_seeds=(),
+            progress=False,
+            checkpoint=states.append,
+            checkpoint_every=1e9,
+        )
+    last = states[-1]
+    assert len(last["results"]) == 2 and "factorial" not in last["design"]
+    # resuming runs only the rest
+    monkeypatch.setattr(RR.Runner, "evaluate", orig)
+    sr = RS.search((0, 1), AX, max_factorial=8, validation_seeds=(), progress=False, done=last)
+    assert len(sr.results) == 8
+
+
+@pytest.mark.parametrize(
+    "state",
+    [
+        {"claim_ids": list(RD.CLAIM_IDS), "results": []},  # no base
+        {"claim_ids": list(RD.CLAIM_IDS), "base": {}, "results": [{"bogus": 1}]},
+        {"claim_ids": list(RD.CLAIM_IDS), "base": {}, "results": "xyz"},
+        {"claim_ids": ["other"]},
+    ],
+)
+def test_check_state_refuses_an_incomplete_checkpoint(state):
+    with pytest.raises(ValueError, match=r"^done: "):
+        RS.check_state(state)
+
+
 def test_search_refuses_overlapping_validation_seeds():
     with pytest.raises(ValueError, match="^validation_seeds"):
         RS.search((0, 1), ["isolate"], validation_seeds=(1, 2), progress=False)
@@ -438,6 +509,58 @@ def test_cli_readings_writes_its_outputs_and_resumes(tmp_path, capsys):
         == 2
     )
     assert "--resume:" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        ('{"meta": {"seeds": [0', "is truncated or corrupt (Expecting value"),
+        ("\x00\xff\xfe", "is truncated or corrupt"),
+        ("[1, 2]", "is not a checkpoint of fdi-repro readings"),
+        (None, "is truncated or corrupt (done: not a complete checkpoint"),
+    ],
+)
+def test_cli_readings_names_a_corrupt_checkpoint_and_how_to_restart(
+    tmp_path, capsys, monkeypatch, content, needle
+):
+    out = tmp_path / "r"
+    out.mkdir()
+    ck = out / "readings-checkpoint.json"
+    meta = {"seeds": [0], "validation_seeds": [], "axes": {"isolate": ["latched"]}}
+    if content is None:  # the right search, its readings unreadable
+        body = {"meta": meta | {"max_factorial": 8000}, "claim_ids": list(RD.CLAIM_IDS)}
+        content = json.dumps(body | {"base": {}, "results": [{"x": 1}]})
+    ck.write_bytes(content.encode("latin-1"))
+    monkeypatch.setattr(RS, "search", None)  # never reached
+    argv = ["readings", "--seeds", "1", "--out", str(out), "--axes", "isolate=latched"]
+    assert _cli(argv + ["--validation-seeds", "0", "--quiet", "--resume"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"fdi-repro: error: --resume: {ck} ") and needle in err
+    assert "delete it to start the search afresh" in err and len(err.splitlines()) == 1
+
+
+def test_cli_readings_interrupted_keeps_its_checkpoint(tmp_path, capsys, monkeypatch):
+    orig = RR.Runner.evaluate
+    calls = []
+
+    def interrupted(self, reading, stage=""):
+        calls.append(reading.key)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return orig(self, reading, stage)
+
+    monkeypatch.setattr(RR.Runner, "evaluate", interrupted)
+    out = tmp_path / "r"
+    argv = ["readings", "--seeds", "2", "--out", str(out), "--axes", "isolate"]
+    argv += ["--validation-seeds", "0", "--quiet"]
+    assert _cli(argv) == 130
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1] == "fdi-repro: interrupted" and "--resume goes on from them" in err[-2]
+    saved = json.loads((out / "readings-checkpoint.json").read_text())
+    assert len(saved["results"]) == 1
+    monkeypatch.setattr(RR.Runner, "evaluate", orig)
+    assert _cli(argv + ["--resume", "--no-plots"]) == 0
+    assert "resuming: 1 readings" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(

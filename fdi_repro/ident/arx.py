@@ -16,12 +16,15 @@ All functions accept a leading batch axis: ``y, u`` of shape ``(..., K)``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import as_finite_array, check_int, check_positive
+
+if TYPE_CHECKING:  # python-control takes seconds to import: only arx_tf needs it
+    import control
 
 __all__ = [
     "ARXOrder",
@@ -223,6 +226,8 @@ def arx_tf(theta: ArrayLike, order: ARXOrder, Ts: float) -> control.TransferFunc
     den[1 : order.na + 1] = theta[: order.na]
     num = np.zeros(n + 1)
     num[order.nk : order.nk + order.nb] = theta[order.na :]
+    import control
+
     return control.tf(num, den, Ts)
 
 

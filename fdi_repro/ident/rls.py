@@ -28,13 +28,22 @@ Numerical guards (10^6-sample runs, no excitation):
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from types import ModuleType
 
 import numpy as np
 
-from .._engine import rls as _rls
 from .._validate import as_finite_array, check_int, check_positive, check_probability
 
 __all__ = ["ForgettingSchedule", "RLSResult", "RecursiveLeastSquares", "rls"]
+
+
+def _kernels() -> ModuleType:
+    """The compiled RLS kernels (:mod:`fdi_repro._engine.rls`), imported when first used: the
+    schedule's configuration (and the command line's parser, which reads the package's
+    configuration classes) needs no numba."""
+    from .._engine import rls
+
+    return rls
 
 
 @dataclass(frozen=True)
@@ -162,7 +171,7 @@ class ForgettingSchedule:
                 f"k and k_f must broadcast, got shapes {np.shape(k)} and {np.shape(k_f)}"
             ) from None
         out = np.empty(kk.size)
-        _rls.tau_values(
+        _kernels().tau_values(
             np.ascontiguousarray(kk, dtype=np.int64).ravel(),
             np.ascontiguousarray(kf, dtype=np.int64).ravel(),
             *self.kernel_args(),
@@ -350,7 +359,7 @@ class RecursiveLeastSquares:
             lam = 1.0 - 1.0 / self.tau
         used = np.empty(n)
         guarded = np.empty(n, dtype=bool)
-        _rls.rls_rows(
+        _kernels().rls_rows(
             self.theta,
             self.P,
             np.ascontiguousarray(phi),
@@ -441,7 +450,7 @@ def rls(
     tau = np.empty((n, K))
     guarded = np.zeros((n, K), dtype=bool)
     P = np.empty((n, m, m))
-    _rls.rls_series(
+    _kernels().rls_series(
         np.ascontiguousarray(Phi),
         np.ascontiguousarray(y),
         th0,
