@@ -101,4 +101,5 @@ chapters:
           - file: book/api/figures/schemes
       - file: book/api/explorer
       - file: book/api/cli
+      - file: book/api/clichecks
   - file: book/references

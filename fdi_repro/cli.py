@@ -28,87 +28,26 @@ import argparse
 import os
 import sys
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .clichecks import (
+    EXIT_INTERRUPTED,
+    Failure,
+    available_memory,
+    check_table_fits,
+    message,
+    read_checkpoint,
+    work,
+    writable,
+)
+
 __all__ = ["main", "build_parser"]
 
 DEFAULT_OUT = "fdi-repro-output"
-#: Exit status of an interrupted command (128 + SIGINT, as a shell reports it).
-EXIT_INTERRUPTED = 130
-#: Upper bound of the memory [bytes] one row (one run x variant) of the Monte Carlo's per-run
-#: table takes at its peak, while the chunks' columns are joined into it: three copies of its
-#: columns, its strings and the ROC scores, about 1 kB a row with the default plan
-#: (``tests/test_montecarlo.py`` measures a real table against this bound).
-MC_BYTES_PER_ROW = 2048
-
-
-class _Failure(Exception):
-    """The work of a command failed (exit status 1, not the command line's fault)."""
-
-
-@contextmanager
-def _work() -> Iterator[None]:
-    """The work of a command: a ValueError or RuntimeError raised inside is a failure of the
-    run (exit 1); before it, a ValueError is an error of the command line (exit 2)."""
-    try:
-        yield
-    except (ValueError, TypeError, RuntimeError) as exc:
-        raise _Failure(str(exc)) from exc
-
-
-def _writable(out: str, option: str = "--out") -> Path:
-    """``out`` as a directory that exists (created if needed) and accepts a new file, checked
-    before the work (so that an unwritable ``--out`` does not lose a run); ValueError naming
-    ``option`` otherwise."""
-    import tempfile
-
-    path = Path(out)
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=path):
-            pass
-    except OSError as exc:
-        reason = exc.strerror or type(exc).__name__
-        raise ValueError(f"{option}: cannot write into {path}: {reason}") from None
-    return path
-
-
-def _available_memory() -> int | None:
-    """Bytes of memory available to a new allocation (Linux ``MemAvailable``; else the free
-    physical pages), None when the system does not say."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    except (AttributeError, OSError, ValueError):
-        return None
-
-
-def _check_table_fits(runs: int, n_scenarios: int, n_variants: int, available: int | None) -> None:
-    """Refuse (ValueError naming ``--runs``) a Monte Carlo whose per-run table would not fit in
-    ``available`` bytes: ``runs x scenarios x variants`` rows of :data:`MC_BYTES_PER_ROW`."""
-    if available is None:
-        return
-    rows = runs * n_scenarios * n_variants
-    need = rows * MC_BYTES_PER_ROW
-    if need > available:
-        limit = available // (MC_BYTES_PER_ROW * n_scenarios * n_variants)
-        raise ValueError(
-            f"--runs: {runs} runs x {n_scenarios} scenarios x {n_variants} variants need about "
-            f"{need / 2**30:.3g} GiB for the per-run table, more than the "
-            f"{available / 2**30:.3g} GiB available: at most {limit} runs fit (or give fewer "
-            "--scenarios or --variants)"
-        )
 
 
 class _OneLineParser(argparse.ArgumentParser):
@@ -304,12 +243,12 @@ def _readings(args: argparse.Namespace) -> int:
     else:
         nv = check_int(args.validation_seeds, "--validation-seeds", minimum=0)
         vseeds = [VALIDATION_SEED0 + i for i in range(nv)]
-    out = _writable(args.out)
+    out = writable(args.out)
     ck = out / "readings-checkpoint.json"
     meta = {"seeds": seeds, "validation_seeds": vseeds, "axes": axes, "max_factorial": mf}
     done = None
     if args.resume:
-        done = _read_checkpoint(ck, json.loads(json.dumps(meta)))
+        done = read_checkpoint(ck, json.loads(json.dumps(meta)))
         if done is None:
             _say(f"fdi-repro: no checkpoint in {out}: the search starts afresh")
         else:
@@ -326,7 +265,7 @@ def _readings(args: argparse.Namespace) -> int:
         write_json(ck, {"meta": meta} | state)
 
     try:
-        with _work():
+        with work():
             res = search(
                 seeds,
                 axes,
@@ -347,7 +286,7 @@ def _readings(args: argparse.Namespace) -> int:
         raise
     best = res.best("any")
     if best is None:  # an empty search has no best reading
-        raise _Failure("no reading was evaluated (every reading was already done?)")
+        raise Failure("no reading was evaluated (every reading was already done?)")
     dflt = res.default_candidate()
     _say(
         f"{len(res.results)} readings x {len(seeds)} seeds in {res.runtime_s:.1f} s; best "
@@ -356,38 +295,6 @@ def _readings(args: argparse.Namespace) -> int:
     _say(f"default candidate ({dflt.n_holding} claims): {dflt.reading.label}")
     _say("wrote " + ", ".join(str(p) for p in paths.values()))
     return 0
-
-
-def _read_checkpoint(ck: Path, meta: dict) -> dict | None:
-    """The checkpoint ``ck`` of an interrupted search with these settings (``meta``), None if
-    there is none; ValueError (exit 2) if it is of another search, :class:`_Failure` (exit 1)
-    naming the file if it is truncated or corrupt."""
-    import json
-
-    from .studies.readingsearch import check_state
-
-    if not ck.exists():
-        return None
-    restart = (
-        "delete it to start the search afresh (the readings it held are run again), or give "
-        "another --out"
-    )
-    try:
-        saved = json.loads(ck.read_text(encoding="utf-8"))
-    except (ValueError, UnicodeDecodeError) as exc:  # json.JSONDecodeError is a ValueError
-        raise _Failure(f"--resume: {ck} is truncated or corrupt ({exc}): {restart}") from None
-    if not isinstance(saved, dict) or "meta" not in saved:
-        raise _Failure(f"--resume: {ck} is not a checkpoint of fdi-repro readings: {restart}")
-    if saved["meta"] != meta:
-        raise ValueError(
-            f"--resume: {ck} is from a search with other --seeds, --axes, "
-            "--max-factorial or --validation-seeds"
-        )
-    try:
-        check_state(saved)
-    except ValueError as exc:
-        raise _Failure(f"--resume: {ck} is truncated or corrupt ({exc}): {restart}") from None
-    return saved
 
 
 def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
@@ -470,9 +377,9 @@ def _montecarlo(args: argparse.Namespace) -> int:
     scen = DEFAULT_SCENARIOS if scen is None else check_scenarios(scen)
     var = DEFAULT_VARIANTS if var is None else check_variants(var)
     roc_window = check_positive(args.roc_window, "--roc-window")
-    _check_table_fits(runs, len(scen), len(var), _available_memory())
-    out = _writable(args.out)
-    with _work():
+    check_table_fits(runs, len(scen), len(var), available_memory())
+    out = writable(args.out)
+    with work():
         plan = build_plan(scen, var, roc=True, roc_window=roc_window)
         res = run_montecarlo(
             runs, seed=seed, workers=workers, chunk_size=chunk, plan=plan, progress=not args.quiet
@@ -495,7 +402,7 @@ def _reproduce(args: argparse.Namespace) -> int:
     check_int(args.seed, "--seed", minimum=0)
     if args.delay is not None:
         check_int(args.delay, "--delay", minimum=0)
-    _writable(args.out)
+    writable(args.out)
     from .loop.simulation import LoopConfig
     from .schemes.paper.config import DiagnosisConfig
 
@@ -544,7 +451,7 @@ def _reproduce_paper(args: argparse.Namespace, loop, diag) -> int:
     names += [name for name, _ in drawings]
     bar = _steps(names, args.quiet)
     try:
-        with _work():
+        with work():
             rep = reproduce(args.seed, loop, diag, args.influence)
             bar.update()
             bar.set_description(names[1])
@@ -683,19 +590,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("fdi-repro: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    except (_Failure, OSError, MemoryError) as exc:
-        print(f"fdi-repro: error: {_message(exc)}", file=sys.stderr)
+    except (Failure, OSError, MemoryError) as exc:
+        print(f"fdi-repro: error: {message(exc)}", file=sys.stderr)
         return 1
     except ValueError as exc:
         print(f"fdi-repro: error: {exc}", file=sys.stderr)
         return 2
-
-
-def _message(exc: BaseException) -> str:
-    """One line for an error of the work (a MemoryError has no message of its own)."""
-    if isinstance(exc, MemoryError):
-        return "out of memory" + (f" ({exc})" if str(exc) else "")
-    return str(exc) or type(exc).__name__
 
 
 if __name__ == "__main__":  # pragma: no cover

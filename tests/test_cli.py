@@ -336,12 +336,12 @@ def test_montecarlo_refuses_a_table_that_cannot_fit_before_the_work(tmp_path, ca
 
 
 def test_the_memory_check_gives_the_largest_run_count_that_fits():
-    from fdi_repro.cli import MC_BYTES_PER_ROW, _check_table_fits
+    from fdi_repro.clichecks import MC_BYTES_PER_ROW, check_table_fits
 
     available = 10 * 3 * 4 * MC_BYTES_PER_ROW + 7
-    _check_table_fits(10, 3, 4, available)  # fits exactly
+    check_table_fits(10, 3, 4, available)  # fits exactly
     with pytest.raises(
         ValueError, match=r"^--runs: 11 runs x 3 scenarios x 4 variants .* at most 10 runs fit"
     ):
-        _check_table_fits(11, 3, 4, available)
-    _check_table_fits(10**12, 3, 4, None)  # the system does not say: not checked
+        check_table_fits(11, 3, 4, available)
+    check_table_fits(10**12, 3, 4, None)  # the system does not say: not checked

@@ -31,7 +31,7 @@ STAGES = (
     ("schemes",),
     ("studies",),
     ("figures",),
-    ("explorer", "cli", "__main__"),
+    ("explorer", "cli", "clichecks", "__main__"),
 )
 RANK = {name: i for i, names in enumerate(STAGES) for name in names}
 #: What the compiled engine may import besides the standard library and itself.

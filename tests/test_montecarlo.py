@@ -11,6 +11,7 @@ import pytest
 from scipy import stats
 
 from fdi_repro import cli
+from fdi_repro.clichecks import MC_BYTES_PER_ROW
 from fdi_repro.detect.limits import q_limit_jackson_mudholkar
 from fdi_repro.detect.window import window_centroids
 from fdi_repro.figures.montecarlo import write_outputs
@@ -308,7 +309,7 @@ def test_outputs_and_cli(result, tmp_path, capsys):
 
 def test_the_commands_memory_bound_covers_the_per_run_table(result):
     """``fdi-repro montecarlo`` refuses a run whose table would not fit with
-    ``cli.MC_BYTES_PER_ROW`` bytes a row: measured here on a real table, at its peak (the
+    ``clichecks.MC_BYTES_PER_ROW`` bytes a row: measured here on a real table, at its peak (the
     chunks' columns, the per-variant parts and the joined table: three copies of the columns)
     with the string objects its object columns hold and the ROC scores."""
     import sys
@@ -320,7 +321,7 @@ def test_the_commands_memory_bound_covers_the_per_run_table(result):
     }
     roc = sum(a.nbytes for d in result.roc.values() for a in d.values())
     per_row = (3 * columns + sum(strings.values()) + roc) / rows
-    assert 500 < per_row <= cli.MC_BYTES_PER_ROW
+    assert 500 < per_row <= MC_BYTES_PER_ROW
 
 
 def test_an_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
