@@ -89,6 +89,7 @@ chapters:
           - file: book/api/studies/information
           - file: book/api/studies/loopdelay
           - file: book/api/studies/outputs
+          - file: book/api/studies/seeds
       - file: book/api/figures
         sections:
           - file: book/api/figures/base

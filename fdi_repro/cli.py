@@ -80,7 +80,8 @@ class _VersionAction(argparse.Action):
         super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
 
     def __call__(self, parser, namespace, values, option_string=None):
-        parser.exit(0, f"{parser.prog} {_version()}\n")
+        print(f"{parser.prog} {_version()}")  # on standard output, as argparse's own
+        parser.exit()
 
 
 def _axes_help() -> str:

@@ -331,7 +331,10 @@ def test_montecarlo_refuses_a_table_that_cannot_fit_before_the_work(tmp_path, ca
     argv = ["montecarlo", "--runs", "1000000000", "--out", str(tmp_path), "--quiet"]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.startswith("fdi-repro: error: --runs: 1000000000 runs x 14 scenarios x 12 variants")
+    S, V = len(mc.DEFAULT_SCENARIOS), len(mc.DEFAULT_VARIANTS)
+    assert err.startswith(
+        f"fdi-repro: error: --runs: 1000000000 runs x {S} scenarios x {V} variants"
+    )
     assert "runs fit" in err and len(err.splitlines()) == 1
 
 

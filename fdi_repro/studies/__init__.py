@@ -15,11 +15,13 @@ Modules:
 * :mod:`~fdi_repro.studies.summary`: the Monte Carlo's summaries, with their uncertainty, and
   its files;
 * :mod:`~fdi_repro.studies.readingaxes`, :mod:`~fdi_repro.studies.readings`,
-  :mod:`~fdi_repro.studies.readingrunner`, :mod:`~fdi_repro.studies.readingsearch`: which
-  reading of the paper? the space of readings (its axes), a reading and its claims, the runner
-  that scores one, and the search over them;
+  :mod:`~fdi_repro.studies.readingrunner`, :mod:`~fdi_repro.studies.readingsearch`,
+  :mod:`~fdi_repro.studies.readingfiles`: which reading of the paper? the space of readings
+  (its axes), a reading and its claims, the runner that scores one, the search over them and
+  its files;
 * :mod:`~fdi_repro.studies.information`: how much ``r`` and ``y`` alone say about ``R`` against
   ``Kp``;
 * :mod:`~fdi_repro.studies.loopdelay`: the loop-delay question;
-* :mod:`~fdi_repro.studies.outputs`: JSON-ready values and atomic files.
+* :mod:`~fdi_repro.studies.outputs`: JSON-ready values and atomic files;
+* :mod:`~fdi_repro.studies.seeds`: the seeds of the default runs.
 """
