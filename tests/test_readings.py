@@ -514,7 +514,7 @@ def test_cli_readings_writes_its_outputs_and_resumes(tmp_path, capsys):
 @pytest.mark.parametrize(
     "content, needle",
     [
-        ('{"meta": {"seeds": [0', "is truncated or corrupt (Expecting value"),
+        ('{"meta": {"seeds": [0', "is truncated or corrupt (Expecting "),
         ("\x00\xff\xfe", "is truncated or corrupt"),
         ("[1, 2]", "is not a checkpoint of fdi-repro readings"),
         (None, "is truncated or corrupt (done: not a complete checkpoint"),

@@ -44,6 +44,7 @@ make a claim appear true.  The search still measures them.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import math
 import time
@@ -304,7 +305,7 @@ def _state(results, validation, stages, seeds, vseeds, axes) -> dict:
         "axes": {n: list(v) for n, v in axes.items()},
         "seeds": list(seeds),
         "validation_seeds": list(vseeds),
-        "design": stages,
+        "design": copy.deepcopy(stages),  # a snapshot: the search goes on changing its own
         "results": [r.to_compact(base) for r in results],
         "validation": [r.to_compact(base) for r in validation.values()],
     }
