@@ -324,6 +324,35 @@ def test_the_commands_memory_bound_covers_the_per_run_table(result):
     assert 500 < per_row <= MC_BYTES_PER_ROW
 
 
+def test_worker_processes_start_with_ctrl_c_left_to_the_parent():
+    """Processes started in ``_sigint_ignored`` inherit SIGINT ignored (a terminal's Ctrl-C
+    reaches every process of the group: only the parent handles it, no worker tracebacks);
+    the parent's handler is back afterwards, and a thread other than the main one is left
+    alone (signal handlers belong to the main thread)."""
+    import signal
+    import subprocess
+    import sys
+    import threading
+
+    probe = [sys.executable, "-c", "import signal; print(signal.getsignal(signal.SIGINT))"]
+    before = signal.getsignal(signal.SIGINT)
+    with mc._sigint_ignored():
+        child = subprocess.run(probe, capture_output=True, text=True, check=True).stdout
+    assert child.strip() in ("Handlers.SIG_IGN", str(int(signal.SIG_IGN)))
+    assert signal.getsignal(signal.SIGINT) is before
+    assert "default_int_handler" in subprocess.run(probe, capture_output=True, text=True).stdout
+    seen = []
+
+    def in_thread():
+        with mc._sigint_ignored():
+            seen.append(signal.getsignal(signal.SIGINT))
+
+    t = threading.Thread(target=in_thread)
+    t.start()
+    t.join()
+    assert seen == [before]
+
+
 def test_an_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
     import fdi_repro.studies.summary as ms
 

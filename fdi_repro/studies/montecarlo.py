@@ -64,11 +64,14 @@ import math
 import multiprocessing
 import os
 import pickle
+import signal
 import tempfile
+import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from typing import Any, Protocol
 
@@ -590,6 +593,19 @@ def run_chunk(
 _WORKER_PLAN: MonteCarloPlan | None = None
 
 
+@contextmanager
+def _sigint_ignored() -> Iterator[None]:
+    """SIGINT ignored in the block (in the main thread; elsewhere nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _init_worker(plan_file: str, threads: int) -> None:
     global _WORKER_PLAN
     with open(plan_file, "rb") as fh:
@@ -793,9 +809,18 @@ def run_montecarlo(
                         initargs=(_dump_plan(plan, tmp), threads),
                     ) as pool,
                 ):
-                    for t, r in zip(tasks, pool.map(_chunk_task, tasks)):
-                        results.append(r)
-                        bar.update(len(t[0]))
+                    # Ctrl-C reaches the whole process group: the workers, started while SIGINT
+                    # is ignored, inherit that and leave the interrupt to this process, which
+                    # cancels the chunks not started (instead of waiting for all of them)
+                    with _sigint_ignored():
+                        chunks = pool.map(_chunk_task, tasks)
+                    try:
+                        for t, r in zip(tasks, chunks):
+                            results.append(r)
+                            bar.update(len(t[0]))
+                    except KeyboardInterrupt:
+                        pool.shutdown(wait=True, cancel_futures=True)
+                        raise
             except BrokenProcessPool as exc:
                 raise RuntimeError(
                     "a Monte Carlo worker process died; with workers > 1 the calling script "
