@@ -17,9 +17,11 @@ per-run table would not fit in memory), checked before any work; 1 when the work
 that cannot be read or written, a corrupt checkpoint, memory); 130 when interrupted (Ctrl-C).
 Errors are one line on standard error (no traceback).
 
-``--help``, ``--version`` and argument errors answer without importing the numerical stack
-(python-control, numba, scipy, matplotlib): the parser reads its choices from modules of pure
-constants and the commands import the rest when they run.
+``--help``, ``--version`` and the argument errors of ``reproduce`` and ``readings`` answer
+without importing the numerical stack (python-control, numba, scipy, matplotlib): the parser
+reads its choices from modules of pure constants and the commands import the rest when they
+run (``montecarlo`` parses its scenarios with :mod:`fdi_repro.loop.scenarios`, which imports
+the simulation).
 """
 
 from __future__ import annotations
