@@ -19,7 +19,8 @@ nominal one, so the difference of the fits is not swamped by the noise of either
 
 How ``Omega`` is obtained is the paper's most consequential open choice ("the influence matrix
 is assumed to have been computed off-line, and stored for later use", II.E), so besides the two
-simulated estimates above the module offers, as :class:`InfluenceSpec` readings:
+simulated estimates above the module offers, as
+:class:`~fdi_repro.isolate.influencespec.InfluenceSpec` readings:
 
 * ``"asymptotic"``: the derivative of the exact least-squares limit of ARX(na, nb, nk) on the
   *linear* discrete closed loop, ``theta* = E[phi phi^T]^-1 E[phi y]``, with the expectations
@@ -48,22 +49,18 @@ from ..ident.rls import ForgettingSchedule, rls
 from ..loop.linear import closed_loop_maps, spectral_radius
 from ..loop.simulation import FAULT_PARAMETERS, LoopConfig, simulate
 from .influence_matrix import InfluenceMatrix
-from .influencespec import (
-    INFLUENCE_METHODS,
-    INFLUENCE_READINGS,
-    InfluenceSpec,
-    influence_spec,
-)
+
+# the readings of how Omega is obtained live in influencespec (re-exported, documented there)
+from .influencespec import INFLUENCE_METHODS as INFLUENCE_METHODS
+from .influencespec import INFLUENCE_READINGS as INFLUENCE_READINGS
+from .influencespec import InfluenceSpec as InfluenceSpec
+from .influencespec import influence_spec as influence_spec
 
 __all__ = [
     "InfluenceStudy",
     "fit_theta",
     "influence_matrix",
     "influence_study",
-    "INFLUENCE_METHODS",
-    "InfluenceSpec",
-    "INFLUENCE_READINGS",
-    "influence_spec",
     "asymptotic_theta",
     "asymptotic_influence",
     "rls_steady_influence",
@@ -400,14 +397,15 @@ def influence_for(
     forgetting: ForgettingSchedule | float = ForgettingSchedule(),
     p0: float = 1e3,
 ) -> InfluenceMatrix:
-    """The influence matrix of one reading (:class:`InfluenceSpec` or a name of
-    :data:`INFLUENCE_READINGS`) for the nominal loop ``config``.
+    """The influence matrix of one reading
+    (:class:`~fdi_repro.isolate.influencespec.InfluenceSpec` or a name of
+    :data:`~fdi_repro.isolate.influencespec.INFLUENCE_READINGS`) for the nominal loop ``config``.
 
     Parameters
     ----------
     spec : InfluenceSpec or str
         Must not depend on the fault (resolve ``factor="fault"`` with
-        :meth:`InfluenceSpec.for_fault` first).
+        :meth:`~fdi_repro.isolate.influencespec.InfluenceSpec.for_fault` first).
     config : LoopConfig
     parameters : sequence of str
     order : ARXOrder

@@ -321,8 +321,8 @@ def setup(
         Influence vectors to compute (paper: R and Kp), each fitted with ``diagnosis.order``.
     influence : InfluenceSpec or str
         How the on-line influence matrix is obtained: an
-        :class:`~fdi_repro.isolate.influence.InfluenceSpec` or a name of
-        :data:`fdi_repro.isolate.influence.INFLUENCE_READINGS` (``"central"``, ``"secant-1.5"``,
+        :class:`~fdi_repro.isolate.influencespec.InfluenceSpec` or a name of
+        :data:`fdi_repro.isolate.influencespec.INFLUENCE_READINGS` (``"central"``, ``"secant-1.5"``,
         ``"secant-0.5"``, ``"asymptotic"``...); not one that depends on the fault
         (``factor="fault"``), which has no single matrix.
     nominal_record : SimRecord, optional

@@ -1,14 +1,15 @@
 """Which reading of the paper?  The space of readings and the claims each one is judged by.
 
-The paper leaves many implementation choices open.  Each open choice is an :class:`Axis` whose
-values cite the sentence of the paper they interpret; a *reading* picks one value per axis
-(:data:`AXES`; unnamed axes keep their default, the package's configuration).  A reading is
-nothing but a configuration of the existing objects —
+The paper leaves many implementation choices open.  Each open choice is an
+:class:`~fdi_repro.studies.readingaxes.Axis` whose values cite the sentence of the paper they
+interpret; a *reading* picks one value per axis (:data:`~fdi_repro.studies.readingaxes.AXES`;
+unnamed axes keep their default, the package's configuration).  A reading is nothing but a
+configuration of the existing objects —
 :class:`~fdi_repro.loop.simulation.LoopConfig`,
 :class:`~fdi_repro.schemes.paper.config.DiagnosisConfig` (with its
 :class:`~fdi_repro.ident.rls.ForgettingSchedule`), an
-:class:`~fdi_repro.isolate.influence.InfluenceSpec`, the ``theta_nom`` choice and the faults' ramp —
-built by :meth:`Reading.parts`, so that the same reading can be run by hand through
+:class:`~fdi_repro.isolate.influencespec.InfluenceSpec`, the ``theta_nom`` choice and the
+faults' ramp — built by :meth:`Reading.parts`, so that the same reading can be run by hand through
 :func:`fdi_repro.studies.results.reproduce` (:meth:`Reading.reproduce`).
 :class:`fdi_repro.studies.readingrunner.Runner` evaluates readings over many seeds and
 :func:`fdi_repro.studies.readingsearch.search` runs the stated design over the space.
@@ -44,21 +45,23 @@ import numpy as np
 
 from ..detect.limits import t2_limit_paper
 from ..ident.rls import ForgettingSchedule
-from ..isolate.influence import INFLUENCE_READINGS, InfluenceSpec
+from ..isolate.influencespec import INFLUENCE_READINGS, InfluenceSpec
 from ..loop.controller import PIController
 from ..loop.scenarios import fault_label
 from ..loop.simulation import LoopConfig
 from ..schemes.paper.config import DiagnosisConfig
 from .experiments import FAULT_TIME, RunSummary
 from .metrics import wilson_interval
-from .readingaxes import AXES, AXIS_NAMES, Axis, AxisValue, check_axes
+
+# the axes live in readingaxes (pure data; re-exported, documented there)
+from .readingaxes import AXES as AXES
+from .readingaxes import AXIS_NAMES as AXIS_NAMES
+from .readingaxes import Axis as Axis
+from .readingaxes import AxisValue as AxisValue
+from .readingaxes import check_axes as check_axes
 from .results import ROW_KEYS, STATUSES, fault_statuses
 
 __all__ = [
-    "AxisValue",
-    "Axis",
-    "AXES",
-    "AXIS_NAMES",
     "Claim",
     "CLAIMS",
     "CLAIM_IDS",
@@ -68,7 +71,6 @@ __all__ = [
     "Reading",
     "ReadingParts",
     "default_reading",
-    "check_axes",
     "ClaimScore",
     "ReadingResult",
     "score",
@@ -148,13 +150,14 @@ class Reading:
     @property
     def literal(self) -> bool:
         """Whether no value departs from an explicit statement of the paper
-        (:attr:`AxisValue.contradicts`): the candidates for the default."""
+        (:attr:`~fdi_repro.studies.readingaxes.AxisValue.contradicts`): the candidates for the
+        default."""
         return not self.departures
 
     @property
     def tuned(self) -> tuple[str, ...]:
         """Axes on which this reading sets a number the paper never gives to a value other
-        than the default's (:attr:`AxisValue.number`)."""
+        than the default's (:attr:`~fdi_repro.studies.readingaxes.AxisValue.number`)."""
         return tuple(n for n, v in self.values if v != AXES[n].default and AXES[n].value(v).number)
 
     @property

@@ -2,8 +2,9 @@
 
 Design
 ------
-The full factorial of all axes (:data:`~fdi_repro.studies.readings.AXES`) has about 10^9 readings,
-far beyond any budget.  :func:`search` therefore runs stated stages (never an arbitrary subset):
+The full factorial of all axes (:data:`~fdi_repro.studies.readingaxes.AXES`) has about 10^9
+readings, far beyond any budget.  :func:`search` therefore runs stated stages (never an arbitrary
+subset):
 
 1. **screening**: the default and every one-axis change from it;
 2. **factorial**: the full factorial over the axes whose screening effect (the largest change
@@ -30,13 +31,13 @@ The default
 -----------
 The package's default should be the reading most consistent with the paper.  A reading is
 *literal* when none of its values departs from an explicit statement of the paper
-(:attr:`~fdi_repro.studies.readings.AxisValue.contradicts`: a chord where eq. (9) defines a
+(:attr:`~fdi_repro.studies.readingaxes.AxisValue.contradicts`: a chord where eq. (9) defines a
 derivative, a ramp where the fault "occurs at time instant 840 s"...), and it *dominates* the
 default when more paper claims hold under it and none is made worse by more than :data:`WORSE`
 (:func:`dominates`).  :meth:`SearchResult.default_candidate` is the validated dominating
 literal reading with the most claims holding, then the fewest changes (:func:`default_key`),
 among those that tune no number the paper never gives
-(:attr:`~fdi_repro.studies.readings.AxisValue.number`: the reference level, the start-up length,
+(:attr:`~fdi_repro.studies.readingaxes.AxisValue.number`: the reference level, the start-up length,
 ``P0``, the release and recovery times, the re-arm count, the loop delay, a central-difference
 step): choosing those numbers by the claims they make hold would be tuning a hidden constant to
 make a claim appear true.  The search still measures them.
@@ -381,7 +382,8 @@ def search(
     seeds : sequence of int
         On-line seeds (>= 50 for the full search).
     axes : names or name -> values, optional
-        The axes to search (others at default); validated by :func:`check_axes`.  When their
+        The axes to search (others at default); validated by
+        :func:`~fdi_repro.studies.readingaxes.check_axes`.  When their
         full factorial has at most ``max_factorial`` readings it is run whole, without
         screening or coordinate search.
     max_factorial : int
