@@ -59,6 +59,7 @@ chapters:
         sections:
           - file: book/api/isolate/influence_matrix
           - file: book/api/isolate/influence
+          - file: book/api/isolate/influencespec
           - file: book/api/isolate/signatures
           - file: book/api/isolate/mahalanobis
       - file: book/api/schemes
@@ -83,12 +84,15 @@ chapters:
           - file: book/api/studies/results
           - file: book/api/studies/montecarlo
           - file: book/api/studies/summary
+          - file: book/api/studies/readingaxes
           - file: book/api/studies/readings
           - file: book/api/studies/readingrunner
           - file: book/api/studies/readingsearch
+          - file: book/api/studies/readingfiles
           - file: book/api/studies/information
           - file: book/api/studies/loopdelay
           - file: book/api/studies/outputs
+          - file: book/api/studies/seeds
       - file: book/api/figures
         sections:
           - file: book/api/figures/base
@@ -101,4 +105,6 @@ chapters:
           - file: book/api/figures/schemes
       - file: book/api/explorer
       - file: book/api/cli
+      - file: book/api/clichecks
+      - file: book/api/clihelp
   - file: book/references

@@ -11,6 +11,7 @@ import pytest
 from scipy import stats
 
 from fdi_repro import cli
+from fdi_repro.clichecks import MC_BYTES_PER_ROW
 from fdi_repro.detect.limits import q_limit_jackson_mudholkar
 from fdi_repro.detect.window import window_centroids
 from fdi_repro.figures.montecarlo import write_outputs
@@ -111,7 +112,9 @@ def test_secant_and_chi2_variants_equal_direct_diagnosis(result, seeds, plan):
     chi = replace(
         s,
         diagnosis=replace(s.diagnosis, threshold="chi2"),
-        nominal=NominalModel(nom.pca, nom.theta_nom, plan.limits["limit-chi2"], nom.samples),
+        nominal=NominalModel(
+            nom.pca, nom.theta_nom, plan.limits["limit-chi2"], nom.samples, nom.Ts
+        ),
     )
     _check_against_summaries(
         _rows(result, "limit-chi2"), run_experiments(["nominal"] * N + ["F1a"] * N, seeds * 2, chi)
@@ -302,6 +305,52 @@ def test_outputs_and_cli(result, tmp_path, capsys):
     with open(tmp_path / "cli" / "runs.csv") as fh:
         assert len(list(csv.DictReader(fh))) == 4
     assert "95 % Wilson intervals" in capsys.readouterr().out
+
+
+def test_the_commands_memory_bound_covers_the_per_run_table(result):
+    """``fdi-repro montecarlo`` refuses a run whose table would not fit with
+    ``clichecks.MC_BYTES_PER_ROW`` bytes a row: measured here on a real table, at its peak (the
+    chunks' columns, the per-variant parts and the joined table: three copies of the columns)
+    with the string objects its object columns hold and the ROC scores."""
+    import sys
+
+    rows = len(result.table["variant"])
+    columns = sum(v.nbytes for v in result.table.values())
+    strings = {
+        id(x): sys.getsizeof(x) for v in result.table.values() if v.dtype == object for x in v
+    }
+    roc = sum(a.nbytes for d in result.roc.values() for a in d.values())
+    per_row = (3 * columns + sum(strings.values()) + roc) / rows
+    assert 500 < per_row <= MC_BYTES_PER_ROW
+
+
+def test_worker_processes_start_with_ctrl_c_left_to_the_parent():
+    """Processes started in ``_sigint_ignored`` inherit SIGINT ignored (a terminal's Ctrl-C
+    reaches every process of the group: only the parent handles it, no worker tracebacks);
+    the parent's handler is back afterwards, and a thread other than the main one is left
+    alone (signal handlers belong to the main thread)."""
+    import signal
+    import subprocess
+    import sys
+    import threading
+
+    probe = [sys.executable, "-c", "import signal; print(signal.getsignal(signal.SIGINT))"]
+    before = signal.getsignal(signal.SIGINT)
+    with mc._sigint_ignored():
+        child = subprocess.run(probe, capture_output=True, text=True, check=True).stdout
+    assert child.strip() in ("Handlers.SIG_IGN", str(int(signal.SIG_IGN)))
+    assert signal.getsignal(signal.SIGINT) is before
+    assert "default_int_handler" in subprocess.run(probe, capture_output=True, text=True).stdout
+    seen = []
+
+    def in_thread():
+        with mc._sigint_ignored():
+            seen.append(signal.getsignal(signal.SIGINT))
+
+    t = threading.Thread(target=in_thread)
+    t.start()
+    t.join()
+    assert seen == [before]
 
 
 def test_an_interrupted_write_leaves_no_file(result, tmp_path, monkeypatch):
