@@ -1,27 +1,24 @@
-"""The paper's scheme with the Mahalanobis GLR isolation of :mod:`fdi_repro.isolate.mahalanobis`.
+"""The Gaussian templates of the Mahalanobis GLR isolation (:mod:`fdi_repro.isolate.mahalanobis`)
+fitted to the paper's nominal model.
 
-:func:`fit_gaussian_templates` builds the Gaussian templates from the paper's nominal model (the
-covariance of ``theta(k)`` over the training samples of its PCA model) and the influence matrix;
-:func:`run_paper_mahalanobis` runs the paper's detection and replaces only its isolation by
-the Mahalanobis GLR of ``Delta theta(k)``.
+:func:`fit_gaussian_templates` builds them from the paper's nominal model (the covariance of
+``theta(k)`` over the training samples of its PCA model) and the influence matrix.  The scheme
+that uses them is the registry's ``mahalanobis`` (and ``mahalanobis-secant``): the paper's
+detection with only its isolation replaced by the Mahalanobis GLR of ``Delta theta(k)``, a
+member of the paper's family (:class:`fdi_repro.schemes.paper.scheme.PaperScheme` with
+``isolation="mahalanobis"``), sharing the paper's on-line loop.
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 
 from .._validate import check_positive
 from ..isolate.influence_matrix import InfluenceMatrix
-from ..isolate.mahalanobis import GaussianTemplates, mahalanobis_isolation
-from ..loop.simulation import SimRecord
-from .base import SchemeResult
-from .paper.config import DiagnosisConfig
-from .paper.diagnosis import diagnose
+from ..isolate.mahalanobis import GaussianTemplates
 from .paper.nominal import NominalModel
 
-__all__ = ["fit_gaussian_templates", "run_paper_mahalanobis"]
+__all__ = ["fit_gaussian_templates"]
 
 
 def fit_gaussian_templates(
@@ -43,35 +40,4 @@ def fit_gaussian_templates(
         rank=int(keep.sum()),
         Omega=np.array(imx.Omega, dtype=float),
         names=tuple(imx.names),
-    )
-
-
-def run_paper_mahalanobis(
-    record: SimRecord,
-    nominal: NominalModel,
-    imx: InfluenceMatrix,
-    cfg: DiagnosisConfig = DiagnosisConfig(),
-    margin: float = 9.2,
-    alpha: float = 1e-3,
-    tolerance: float = 1.0,
-    scheme: str = "paper+mahalanobis",
-) -> SchemeResult:
-    """The paper's detection with the Mahalanobis GLR isolation of its ``Delta theta(k)``."""
-    if not isinstance(record, SimRecord):
-        raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
-    t0 = time.perf_counter()
-    res = diagnose(record, nominal, imx, cfg)
-    model = fit_gaussian_templates(nominal, imx)
-    code, mag = mahalanobis_isolation(
-        res.theta - nominal.theta_nom, model, res.fd, margin, alpha, tolerance
-    )
-    return SchemeResult(
-        fd=res.fd.copy(),
-        onset=res.onset.copy(),
-        fi=code,
-        magnitude=mag,
-        names=tuple(imx.names),
-        Ts=record.Ts,
-        cost_s=time.perf_counter() - t0,
-        scheme=scheme,
     )

@@ -8,27 +8,21 @@ estimates (computed without feedback: before arming the detector cannot act on t
 stayed at or below ``fraction`` of the detection limit for ``window`` consecutive samples — and
 at ``latest`` if that never happens (a fault present from the start must still be caught).
 
-:func:`run_paper_settled` is the paper's scheme with this arming, everything else unchanged:
-one call of the on-line loop :func:`fdi_repro.schemes.paper.online.online_arx` with one arming
-sample per run.
+:func:`settled_arm` is the one rule; the scheme with it is the registry's ``settled-arming``, a
+member of the paper's family (:class:`fdi_repro.schemes.paper.scheme.PaperScheme` with
+``arming="settled"``): the arming sample of each run is read off the family's open-loop row and
+the on-line loop :func:`fdi_repro.schemes.paper.online.online_arx` runs with one arming sample
+per run, everything else unchanged.
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import as_finite_array, check_int, check_positive
-from ..isolate.influence_matrix import InfluenceMatrix
-from ..loop.simulation import SimRecord
-from .base import SchemeResult
-from .paper.config import DiagnosisConfig
-from .paper.nominal import NominalModel
-from .paper.online import isolation_signals, online_arx
 
-__all__ = ["settled_arm", "run_paper_settled"]
+__all__ = ["settled_arm"]
 
 
 def settled_arm(
@@ -76,44 +70,3 @@ def settled_arm(
     hit = settled.any(axis=1)
     arm = np.where(hit, np.argmax(settled, axis=1), latest)
     return np.minimum(arm, latest).astype(np.int64)
-
-
-def run_paper_settled(
-    record: SimRecord,
-    nominal: NominalModel,
-    imx: InfluenceMatrix,
-    cfg: DiagnosisConfig = DiagnosisConfig(),
-    fraction: float = 0.5,
-    latest_s: float = 160.0,
-    scheme: str = "paper+settled-arming",
-) -> SchemeResult:
-    """The paper's scheme armed per run when its estimator has settled (:func:`settled_arm`).
-
-    ``latest_s`` [s]: arm at the latest then (the end of start-up plus one nominal memory
-    horizon, 40 + 120 s, by default).
-    """
-    if not isinstance(record, SimRecord):
-        raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
-    t0 = time.perf_counter()
-    Ts = record.Ts
-    N, K = record.y.shape
-    earliest = cfg.arm_step(Ts)
-    latest = min(int(round(check_positive(latest_s, "latest_s") / Ts)), K - 1)
-    # the detector's statistic without feedback (before arming it cannot act on the RLS)
-    cd = online_arx(record, nominal.pca, cfg, [np.inf], arm=earliest).cd
-    arm = settled_arm(cd, nominal.limit, cfg.window, earliest, max(latest, earliest), fraction)
-    res = online_arx(record, nominal.pca, cfg, [nominal.limit], arm=arm)
-    imx = InfluenceMatrix(imx.Omega, imx.names, nominal.theta_nom)
-    an, fm, code = isolation_signals(res.theta, res.fd, res.onset, imx, nominal.pca, cfg)
-    col = np.clip(np.abs(code) - 1, 0, imx.p - 1)
-    mag = np.where(code != 0, np.take_along_axis(fm, col[..., None], -1)[..., 0], np.nan)
-    return SchemeResult(
-        fd=res.fd,
-        onset=res.onset,
-        fi=code,
-        magnitude=mag,
-        names=tuple(imx.names),
-        Ts=Ts,
-        cost_s=time.perf_counter() - t0,
-        scheme=scheme,
-    )

@@ -12,7 +12,9 @@ the signals.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -21,10 +23,11 @@ from .._validate import check_int
 from ..detect.limits import t2_limit_window
 from ..detect.pca import PCAModel, fit_pca
 from ..detect.window import alarm_sequence
-from ..loop.simulation import SimRecord
+from ..loop.simulation import LoopConfig, SimRecord
+from .base import SchemeResult
 from .paper.config import DiagnosisConfig
 
-__all__ = ["SignalPCADetector", "signal_pca_detector", "lagged_signals"]
+__all__ = ["SignalPCADetector", "signal_pca_detector", "lagged_signals", "SignalPCAScheme"]
 
 
 def lagged_signals(record: SimRecord, lags: int) -> np.ndarray:
@@ -116,3 +119,55 @@ def signal_pca_detector(
     return SignalPCADetector(
         pca=pca, lags=lags, window=cfg.window, limit=limit, arm=cfg.arm_step(Ts), rearm=cfg.rearm
     )
+
+
+@dataclass(frozen=True)
+class SignalPCAScheme:
+    """The signal-PCA baseline as a registry scheme (detection only).
+
+    Parameters
+    ----------
+    name, description : str
+    lags : int
+        Lags of the signal vectors.
+    diagnosis : DiagnosisConfig
+        Training window, variance test, window, alpha, gain and arming.
+    """
+
+    name: str = "signal-pca"
+    description: str = "PCA on lagged [r, y, u] (detection only)"
+    lags: int = 2
+    diagnosis: DiagnosisConfig = field(default_factory=DiagnosisConfig)
+
+    isolates: ClassVar[bool] = False
+    statistic: ClassVar[str] = "signal-pca T2"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"name must be a non-empty string, got {self.name!r}")
+        check_int(self.lags, "lags", minimum=0)
+        if not isinstance(self.diagnosis, DiagnosisConfig):
+            raise ValueError(f"diagnosis must be a DiagnosisConfig, got {self.diagnosis!r}")
+
+    def fit(self, training: SimRecord, loop: LoopConfig) -> SignalPCADetector:
+        """:func:`signal_pca_detector` on the training record (``loop`` is not needed)."""
+        return signal_pca_detector(training, self.diagnosis, self.lags)
+
+    def run(self, records: SimRecord, model: SignalPCADetector) -> SchemeResult:
+        """Detection on ``records``; no isolation (``fi`` 0); its statistic for the ROC."""
+        if not isinstance(model, SignalPCADetector):
+            raise ValueError(f"model must be a SignalPCADetector, got {type(model).__name__}")
+        t0 = time.perf_counter()
+        cd, fd, onset = model.detect(records)
+        N, K = fd.shape
+        return SchemeResult(
+            fd=fd,
+            onset=onset,
+            fi=np.zeros((N, K), dtype=np.int64),
+            magnitude=np.full((N, K), np.nan),
+            names=(),
+            Ts=records.Ts,
+            cost_s=time.perf_counter() - t0,
+            scheme=self.name,
+            statistics={self.statistic: cd},
+        )

@@ -40,11 +40,17 @@ Modules, in the order of the data flow:
 * :mod:`~fdi_repro.schemes.paper.nominal`: the nominal model, its training and its limit;
 * :mod:`~fdi_repro.schemes.paper.online`: the on-line loop (RLS, window detector, feedback) and
   the isolation signals;
+* :mod:`~fdi_repro.schemes.paper.models`: the off-line models of the family of the paper's
+  scheme and its variants (what they share, and each member's);
+* :mod:`~fdi_repro.schemes.paper.scheme`: the paper's scheme and its variants as schemes of
+  the registry (:class:`~fdi_repro.schemes.paper.scheme.PaperScheme`), and their family, which
+  runs them together sharing the on-line loops;
 * :mod:`~fdi_repro.schemes.paper.diagnosis`: the whole diagnosis of a record
-  (:func:`~fdi_repro.schemes.paper.diagnosis.diagnose`) and the scheme behind the evaluation's
-  interface (:func:`~fdi_repro.schemes.paper.diagnosis.run_paper`).
+  (:func:`~fdi_repro.schemes.paper.diagnosis.diagnose`, every signal of Figs. 2–3) and the
+  paper's scheme from a trained nominal model
+  (:func:`~fdi_repro.schemes.paper.diagnosis.run_paper`).
 
-The public names of the four modules are re-exported here (imported when first used).
+The public names of the six modules are re-exported here (imported when first used).
 """
 
 from __future__ import annotations
@@ -70,6 +76,12 @@ _EXPORTS = {
     "OnlineResult": "online",
     "online_arx": "online",
     "isolation_signals": "online",
+    "PaperBase": "models",
+    "PaperModel": "models",
+    "Estimator": "models",
+    "paper_base": "models",
+    "PaperScheme": "scheme",
+    "PaperFamily": "scheme",
     "DiagnosisResult": "diagnosis",
     "diagnose": "diagnosis",
     "run_paper": "diagnosis",

@@ -94,7 +94,11 @@ class DiagnosisConfig:
     rearm : int
         Samples back inside the ellipse before the detector re-arms (see WindowDetector).
     isolation : {"angle", "projection"}
-        The paper's angle method, or the max-projection rule of eq. (14) (same decisions).
+        The paper's angle method (compiled along the record, every ``deviation``), or the
+        max-projection rule of eq. (14) run by
+        :func:`fdi_repro.isolate.influence_matrix.isolate_by_projection` on ``Delta theta(k)``
+        (``deviation="sample"`` only); they make the same decisions (the module notes of
+        :mod:`fdi_repro.isolate.influence_matrix`).
     p0 : float
         Initial RLS covariance ``p0 I``.
     arm : float or None
@@ -173,6 +177,11 @@ class DiagnosisConfig:
         check_int(self.rearm, "rearm", minimum=1)
         if self.isolation not in ("angle", "projection"):
             raise ValueError(f"isolation must be 'angle' or 'projection', got {self.isolation!r}")
+        if self.isolation == "projection" and self.deviation != "sample":
+            raise ValueError(
+                "isolation: the projection rule of eq. (14) isolates Delta theta(k) "
+                f"(deviation='sample'), got deviation={self.deviation!r}"
+            )
         check_positive(self.p0, "p0")
         if self.arm is not None:
             object.__setattr__(self, "arm", check_positive(self.arm, "arm", allow_zero=True))

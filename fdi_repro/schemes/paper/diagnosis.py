@@ -6,7 +6,6 @@ with a trained nominal model and returns every signal of Figs. 2–3 (:class:`Di
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,8 +14,10 @@ from ...isolate.influence_matrix import InfluenceMatrix
 from ...loop.simulation import SimRecord
 from ..base import SchemeResult
 from .config import DiagnosisConfig
+from .models import PaperModel
 from .nominal import NominalModel
 from .online import isolation_signals, online_arx
+from .scheme import PaperScheme
 
 __all__ = ["DiagnosisResult", "diagnose", "run_paper"]
 
@@ -137,27 +138,14 @@ def run_paper(
     scheme: str = "paper",
 ) -> SchemeResult:
     """The paper's scheme (VFF-RLS, window PCA, minimum angle) as a
-    :class:`~fdi_repro.schemes.base.SchemeResult`.
+    :class:`~fdi_repro.schemes.base.SchemeResult`, from a trained nominal model.
 
-    ``fi`` is the paper's isolation signal; the paper has no "unknown" and no "not yet".
-    ``magnitude`` is eq. (12) along the isolated template where ``fi != 0``.
+    The registry's ``paper`` (:class:`~fdi_repro.schemes.paper.scheme.PaperScheme`) run with
+    the model of ``nominal`` (its limit), ``imx`` and ``cfg``.  ``fi`` is the paper's isolation
+    signal; the paper has no "unknown" and no "not yet".  ``magnitude`` is eq. (12) along the
+    isolated template where ``fi != 0``.
     """
     if not isinstance(record, SimRecord):
         raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
-    t0 = time.perf_counter()
-    res = diagnose(record, nominal, imx, cfg)
-    cost = time.perf_counter() - t0
-    fi = res.fi.astype(np.int64)
-    col = np.clip(np.abs(fi) - 1, 0, imx.p - 1)
-    mag = np.take_along_axis(res.fm, col[..., None], axis=-1)[..., 0]
-    mag = np.where(fi != 0, mag, np.nan)
-    return SchemeResult(
-        fd=res.fd.copy(),
-        onset=res.onset.copy(),
-        fi=fi,
-        magnitude=mag,
-        names=tuple(imx.names),
-        Ts=record.Ts,
-        cost_s=cost,
-        scheme=scheme,
-    )
+    model = PaperModel.of(nominal, imx, cfg, record.Ts, record.y.shape[1])
+    return PaperScheme(name=scheme, diagnosis=cfg).run(record, model)

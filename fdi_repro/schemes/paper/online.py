@@ -17,7 +17,12 @@ from ..._engine import online as _online
 from ..._validate import check_int
 from ...detect.pca import PCAModel
 from ...ident.rls import _schedule_args
-from ...isolate.influence_matrix import InfluenceMatrix
+from ...isolate.influence_matrix import (
+    InfluenceMatrix,
+    direct_angles,
+    fault_magnitudes,
+    isolate_by_projection,
+)
 from ...loop.simulation import SimRecord
 from .config import DiagnosisConfig, _ScheduleArgs
 
@@ -257,7 +262,10 @@ def isolation_signals(
     pca : PCAModel
         Nominal model (scales and loadings of the ``"scaled"``/``"scores"`` spaces).
     cfg : DiagnosisConfig
-        ``isolation_space``, ``deviation``, ``isolate``, ``window``.
+        ``isolation`` (the minimum angle, compiled along the record with the deviation of
+        ``deviation``; or the largest projection of eq. (14),
+        :func:`fdi_repro.isolate.influence_matrix.isolate_by_projection`, on ``Delta
+        theta(k)``), ``isolation_space``, ``deviation``, ``isolate``, ``window``.
     record_from : int
         First sample whose angles and magnitudes are returned (a Monte Carlo needs the final
         tail only; the decisions are made at every sample either way).
@@ -293,15 +301,25 @@ def isolation_signals(
         active = np.logical_or.accumulate(onset, axis=1)
         if prior_onset is not None:
             active = active | np.asarray(prior_onset, dtype=bool).reshape(N, 1)
+    p = imx.p
+    record_from = check_int(record_from, "record_from", minimum=0)
+    if record_from >= K:
+        raise ValueError(f"record_from must be < K = {K}, got {record_from}")
+    if cfg.isolation == "projection":
+        # eq. (14) by its own function (the decision of the angle rule, module notes of
+        # fdi_repro.isolate.influence_matrix), on Delta theta(k) in the isolation space
+        D = np.asarray(theta) - imx.theta_nom
+        if cfg.isolation_space != "theta":
+            D = D @ T.T
+        space = InfluenceMatrix(W, imx.names)
+        fi = isolate_by_projection(D, space, active=active).fi()
+        tail = D[:, record_from:]
+        return direct_angles(tail, space), fault_magnitudes(tail, space), fi
     dev = {
         "sample": _isolation.DEV_SAMPLE,
         "window": _isolation.DEV_WINDOW,
         "since-onset": _isolation.DEV_SINCE_ONSET,
     }[cfg.deviation]
-    p = imx.p
-    record_from = check_int(record_from, "record_from", minimum=0)
-    if record_from >= K:
-        raise ValueError(f"record_from must be < K = {K}, got {record_from}")
     an = np.empty((N, K - record_from, p))
     fm = np.empty((N, K - record_from, p))
     fi = np.empty((N, K), dtype=np.int64)
