@@ -28,7 +28,8 @@ share their off-line and on-line work), ``statistic`` (the name of the open-loop
   (NaN where nothing is isolated);
 * ``fm``, ``an`` (N, K - fi_from, p), optional — eq. (12) magnitudes and direct angles [deg] of
   every template (the paper's isolation; a Monte Carlo reads them in the final tail);
-* ``statistics`` — optional open-loop statistic traces (N, K) by name, for the ROC;
+* ``statistics`` — optional open-loop statistic traces (N, K) by name, for the ROC, and
+  ``statistic_limits``, the operating limit on each;
 * ``cost_s`` — wall-clock seconds of the on-line part (the simulation excluded).
 
 A batched run may skip the isolation before ``fi_from`` (a Monte Carlo needs it from the fault
@@ -73,6 +74,8 @@ class SchemeResult:
         Eq. (12) magnitudes and direct angles [deg] of every template (influence-matrix schemes).
     statistics : mapping of str to ndarray, shape (N, K)
         Open-loop detection statistics by ROC name (e.g. ``"T2"``), for first-crossing ROCs.
+    statistic_limits : mapping of str to float
+        The operating limit of each statistic (its detector's threshold on it).
     """
 
     fd: np.ndarray
@@ -87,6 +90,7 @@ class SchemeResult:
     fm: np.ndarray | None = None
     an: np.ndarray | None = None
     statistics: Mapping[str, np.ndarray] = field(default_factory=dict)
+    statistic_limits: Mapping[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         fd = np.asarray(self.fd)

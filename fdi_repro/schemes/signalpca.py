@@ -170,4 +170,5 @@ class SignalPCAScheme:
             cost_s=time.perf_counter() - t0,
             scheme=self.name,
             statistics={self.statistic: cd},
+            statistic_limits={self.statistic: float(model.limit)},
         )

@@ -50,6 +50,7 @@ __all__ = [
     "fraction_summary",
     "median_interval",
     "RUN_METRICS",
+    "CENSORED",
     "run_metrics",
     "poisson_rate_interval",
 ]
@@ -694,7 +695,14 @@ RUN_METRICS = (
     "magnitude",
     "magnitude_error",
     "detected_fraction_after",
+    "time_in_alarm",
+    "alarm_at_end",
+    "observed_after_fault_s",
 )
+
+#: The label of a run whose horizon (e.g. 120 s after its detection) falls past its end: not
+#: observed, neither correct nor wrong (issue 16).
+CENSORED = "censored"
 
 
 def run_metrics(
@@ -750,7 +758,12 @@ def run_metrics(
     dict of str -> ndarray, shape (N,)
         The :data:`RUN_METRICS` columns, plus ``magnitude_<name>`` and ``angle_<name>`` (final
         means) per influence vector.  Labels are ``"R+"``-style strings (object arrays),
-        ``"undetected"`` when there was no detection, ``"none"`` when detected but not isolated.
+        ``"undetected"`` when there was no detection, ``"none"`` when detected but not isolated,
+        :data:`CENSORED` when the horizon (the detection plus ``h``) falls past the end of the
+        run: the label was not observed.  ``time_in_alarm`` is the fraction of the monitored
+        samples (``start_step`` to the end) with the alarm on, ``alarm_at_end`` whether the
+        alarm is on at the last sample, ``observed_after_fault_s`` the time from the fault to
+        the end of the run (0 without a fault).
 
     Notes
     -----
@@ -782,12 +795,18 @@ def run_metrics(
         "detected_fraction_after": np.where(
             det >= 0, (fd & after).sum(axis=1) / np.maximum(cnt, 1), 0.0
         ),
+        "time_in_alarm": fd[:, arm:].sum(axis=1) / max(K - arm, 1),
+        "alarm_at_end": fd[:, -1].copy(),
+        "observed_after_fault_s": (K - kf) * Ts,
     }
     nan = np.full(n, np.nan)
+    offs = [int(round(h / Ts)) for h in horizons] + [-1]
     if fi is None:
         lab = np.where(det >= 0, "none", "undetected").astype(object)
-        for h in horizons:
-            out[f"label_{h:g}s"] = lab.copy()
+        for h, off in zip(horizons, offs):
+            out[f"label_{h:g}s"] = np.where((det >= 0) & (det + off >= K), CENSORED, lab).astype(
+                object
+            )
         out.update(
             isolated_parameter=np.full(n, "", dtype=object),
             isolated_sign=np.zeros(n, dtype=np.int64),
@@ -832,13 +851,13 @@ def run_metrics(
     held = (tc != 0) & (last_wrong < fi.shape[1] - 1) & (kf < K)
     out["held_isolation_s"] = np.where(held, (last_wrong + 1 - (kf - fi_from)) * Ts, np.nan)
     out["named_template"] = np.any((fi != 0) & ~unk & post, axis=1)
-    offs = [int(round(h / Ts)) for h in horizons] + [-1]
     codes = values_at_offsets(fi, det_k, offs, fill=0)
     alarm = values_at_offsets(fd[:, fi_from:], det_k, offs, fill=False)
     labels = code_labels(codes, names, unknown_code=UNKNOWN).astype(object)
     labels[(codes == 0) & alarm] = "not yet"
     inside = values_at_offsets(np.ones(fi.shape, dtype=bool), det_k, offs, fill=False)
-    labels[~inside] = "undetected"
+    labels[~inside] = CENSORED  # detected, but the horizon falls past the end of the run
+    labels[det_k < 0] = "undetected"
     for j, key in enumerate([f"label_{h:g}s" for h in horizons] + ["label_end"]):
         out[key] = labels[:, j]
     out["unknown_ever"] = np.any(unk & post, axis=1)

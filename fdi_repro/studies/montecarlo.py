@@ -1,10 +1,11 @@
-"""Monte Carlo evaluation of the diagnosis scheme, beyond the paper's two single runs.
+"""Monte Carlo evaluation of the diagnosis schemes, beyond the paper's two single runs.
 
-The paper shows one run per fault.  Here every *scenario* (:mod:`fdi_repro.loop.scenarios`: a fault,
-parameter and factor, or no fault) is simulated ``N`` times with independent noise, and every
-run is diagnosed by several *variants* of the scheme (:mod:`fdi_repro.schemes.variants`) on the
-**same** records, so that the comparisons are paired.  This module holds the plan (everything
-off-line, computed once), the chunk runner and the per-run result table;
+The paper shows one run per fault.  Here every *scenario* (:mod:`fdi_repro.loop.scenarios`: a
+fault, parameter and factor, or no fault) is simulated ``N`` times with independent noise, and
+every run is diagnosed by several schemes of the registry (:mod:`fdi_repro.schemes.registry`:
+the paper's scheme, its variants, and any registered scheme) on the **same** records, so that
+the comparisons are paired.  This module holds the plan (everything off-line, computed once:
+one fitted model per scheme), the chunk runner and the per-run result table;
 :mod:`fdi_repro.studies.summary` summarises it with intervals and writes it,
 :mod:`fdi_repro.figures.montecarlo` draws it.
 
@@ -12,19 +13,20 @@ Seeds and reproducibility
 -------------------------
 Run ``i`` of *every* scenario uses the seed :func:`~fdi_repro.loop.scenarios.run_seed` ``(seed, i)``
 (common random numbers): its dither and sensor noise, hence its first 840 s, are identical
-across scenarios, and every variant sees exactly the same record.  Results depend only on
+across scenarios, and every scheme sees exactly the same record.  Results depend only on
 ``(seed, i)``, never on the number of workers, threads or the chunking.
 
-On-line loops
--------------
-Variants that share a detection rule share one compiled on-line loop
-(:func:`fdi_repro.schemes.paper.online.online_arx`, rows stacked).  Variants that never feed the
-detection back into the estimator share one trajectory: the open-loop row (no alarm at all) carries
-it, and each such variant's alarms are its statistic run through the detector's latch.  Isolation
-does not feed back, so it is computed afterwards on the post-fault part of the estimates; the
-decision at every sample (no trigonometry), the angles and magnitudes in the final tail only.
-For the ``paper`` variant the per-run numbers equal those of
-:func:`fdi_repro.studies.experiments.run_experiments` +
+Sharing
+-------
+A chunk is simulated once and diagnosed by every scheme through
+:func:`fdi_repro.studies.pipeline.diagnose_runs`: the members of one family
+(:class:`fdi_repro.schemes.base.Family`) run together, once per chunk.  The paper's family
+(:class:`fdi_repro.schemes.paper.scheme.PaperFamily`) runs one compiled on-line loop per
+estimator with one stacked row per detector that feeds back; the variants that never feed the
+detection back share the open-loop row (no alarm at all), and the settled arming reads its
+arming samples off it; isolation does not feed back, so it is computed afterwards from the
+fault on, once per row, rule and influence matrix.  For the ``paper`` variant the per-run
+numbers equal those of :func:`fdi_repro.studies.experiments.run_experiments` +
 :func:`fdi_repro.studies.experiments.summarize` (tested).
 
 ROC from first crossings
@@ -32,7 +34,8 @@ ROC from first crossings
 The detection feeds back into the RLS forgetting (a detection switches the memory horizon), so
 ``cd`` after the first onset depends on the threshold.  Before the first onset, however, the
 loop does not depend on the threshold at all.  Hence for any threshold ``h`` the *first*
-crossing of ``h`` is read off the ``cd`` trace of the open-loop row.  The ROC uses
+crossing of ``h`` is read off the ``cd`` trace of the open-loop row.  The schemes return these
+traces (:attr:`fdi_repro.schemes.base.SchemeResult.statistics`), and the ROC uses
 
 * false-alarm probability: fraction of fault-free runs whose open-loop ``cd`` exceeds ``h``
   anywhere after start-up (40 s to the end);
@@ -56,6 +59,9 @@ Caveats
 * ``label_end`` is the isolation signal at the last sample, which is "none" when the alarm
   has ended; ``label_majority`` (most frequent non-zero isolation from the detection on) is the
   summary of what the isolation said while the alarm was on.
+* A label read at a horizon after the detection that falls past the end of the run is
+  ``"censored"`` (:data:`fdi_repro.studies.metrics.CENSORED`): not observed, neither correct
+  nor missed.
 """
 
 from __future__ import annotations
@@ -66,19 +72,16 @@ import os
 import pickle
 import tempfile
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from .._validate import check_int, check_positive
-from ..detect.limits import q_limit_window
-from ..detect.window import latch
-from ..ident.rls import ForgettingSchedule
 from ..isolate.influence_matrix import InfluenceMatrix
 from ..loop.scenarios import (
     DEFAULT_SCENARIOS,
@@ -90,38 +93,40 @@ from ..loop.scenarios import (
     run_seed,
 )
 from ..loop.simulation import LoopConfig, simulate
+from ..schemes.base import Scheme
 from ..schemes.paper.config import DiagnosisConfig
-from ..schemes.paper.nominal import NominalModel, threshold, train_nominal
-from ..schemes.paper.online import OnlineResult, isolation_signals, online_arx
-from ..schemes.settled import settled_arm
-from ..schemes.signalpca import SignalPCADetector, signal_pca_detector
-from ..schemes.structured import StructuredModel, fit_structured, run_structured
-from ..schemes.variants import DEFAULT_VARIANTS, VARIANTS, Variant, check_variants
+from ..schemes.paper.models import PaperBase, PaperModel
+from ..schemes.paper.nominal import NominalModel
+from ..schemes.paper.scheme import PaperFamily
+from ..schemes.registry import resolve
+from ..schemes.signalpca import SignalPCADetector
+from ..schemes.structured import StructuredModel
+from ..schemes.variants import DEFAULT_VARIANTS
 from . import metrics as M
 from .experiments import DEFAULT_SEED, Setup, setup
+from .pipeline import diagnose_runs
 
 __all__ = [
     "MonteCarloPlan",
     "build_plan",
+    "fit_models",
     "run_chunk",
     "MonteCarloResult",
     "run_montecarlo",
     "COLUMNS",
-    "ROC_METHODS",
-    # re-exported for convenience: the scenario and variant vocabularies
+    "ROC_PARTS",
+    # re-exported for convenience: the scenario and scheme vocabularies
     "Scenario",
     "parse_scenario",
     "DEFAULT_SCENARIOS",
     "run_seed",
-    "VARIANTS",
     "DEFAULT_VARIANTS",
-    "Variant",
 ]
 
-#: ROC statistics.
-ROC_METHODS = ("T2", "Q", "T2 or Q", "constant-forgetting T2", "signal-pca T2")
+#: The three scores of a run for each ROC statistic.
+ROC_PARTS = ("nominal_region", "after_fault", "fault_window")
 
-#: Columns of the per-run table (one row per run x variant), in CSV order.
+#: Columns of the per-run table (one row per run x scheme), in CSV order.
 COLUMNS = (
     ("scenario", "parameter", "factor", "true_delta", "true_label", "run", "seed", "variant")
     + M.RUN_METRICS
@@ -137,33 +142,21 @@ class MonteCarloPlan:
     Attributes
     ----------
     setup : Setup
-        The paper's set-up (nominal model, influence study, central matrix).
+        The paper's set-up (nominal model, influence study, central matrix): the shared part
+        of the paper's family of schemes.
     scenarios : tuple of Scenario
-    variants : tuple of Variant
-    limits : dict of str -> float
-        T² limit of each variant's detector (name -> limit).
-    q_limit : float
-        Limit of the Q statistic of the window mean
-        (:func:`fdi_repro.detect.limits.q_limit_window`).
-    imx : dict of str -> InfluenceMatrix
-        Influence matrices by kind (``"central"``, ``"secant"``), ``theta_nom`` of the paper's
-        nominal model.
-    constant : NominalModel or None
-        Nominal model of the constant-forgetting estimator.
-    constant_cfg : DiagnosisConfig
-    signal : SignalPCADetector or None
-    structured : StructuredModel or None
-        The structured scheme's off-line model
-        (:func:`fdi_repro.schemes.structured.fit_structured`).
+    variants : tuple of Scheme
+        The schemes compared (registry names resolved, :func:`fdi_repro.schemes.registry.resolve`).
+    models : mapping of str to model
+        Each scheme's fitted model, by name (:func:`fit_models`).
+    base : PaperBase
+        The paper's family's shared part, from ``setup``.
     roc : bool
-        Whether the open-loop row of the ROC is simulated.
+        Whether the schemes are asked for their ROC statistics (the open-loop row).
     roc_window : float
         Detection window of the ROC [s].
     fault_time : float
         Fault time of the scenarios [s].
-    settled_fraction, settled_latest : float
-        Settled arming (:func:`fdi_repro.schemes.settled.settled_arm`): the fraction of the limit
-        the open-loop statistic must stay under for a window, and the latest arming time [s].
     horizons : tuple of float
         Confusion-matrix horizons after detection [s] (the end of the run is added).
     tail : float
@@ -172,19 +165,12 @@ class MonteCarloPlan:
 
     setup: Setup
     scenarios: tuple[Scenario, ...]
-    variants: tuple[Variant, ...]
-    limits: dict[str, float]
-    q_limit: float
-    imx: dict[str, InfluenceMatrix]
-    constant: NominalModel | None
-    constant_cfg: DiagnosisConfig
-    signal: SignalPCADetector | None
-    structured: StructuredModel | None = None
+    variants: tuple[Scheme, ...]
+    models: Mapping[str, Any]
+    base: PaperBase
     roc: bool = True
     roc_window: float = 120.0
     fault_time: float = FAULT_TIME
-    settled_fraction: float = 0.5
-    settled_latest: float = 160.0
     horizons: tuple[float, ...] = (1.0, 30.0, 120.0)
     tail: float = 30.0
 
@@ -214,16 +200,68 @@ class MonteCarloPlan:
 
     @property
     def keep_from(self) -> int:
-        """First sample of ``theta`` kept for isolation (fault time or the final tail)."""
+        """First sample of the isolation read (fault time or the final tail)."""
         return min(self.fault_step, self.K - self.ntail)
 
     @property
     def names(self) -> tuple[str, ...]:
+        """The influence vectors of the paper's set-up (the true codes of the table)."""
         return self.setup.imx.names
 
     @property
     def variant_names(self) -> tuple[str, ...]:
         return tuple(v.name for v in self.variants)
+
+    def _paper_models(self) -> dict[str, PaperModel]:
+        return {n: m for n, m in self.models.items() if isinstance(m, PaperModel)}
+
+    @property
+    def limits(self) -> dict[str, float]:
+        """T² limit of each scheme of the paper's family that runs its VFF estimator."""
+        return {
+            n: float(m.limit)
+            for n, m in self._paper_models().items()
+            if m.estimator is self.base.estimator
+        }
+
+    @property
+    def q_limit(self) -> float:
+        """Limit of the Q statistic of the window mean
+        (:func:`fdi_repro.detect.limits.q_limit_window`)."""
+        return float(self.base.estimator.q_limit)
+
+    @property
+    def imx(self) -> Mapping[str, InfluenceMatrix]:
+        """Influence matrices by kind (``"central"``, ``"secant"``), ``theta_nom`` of the
+        paper's nominal model."""
+        return self.base.influence
+
+    def _other_estimator(self) -> PaperModel | None:
+        return next(
+            (m for m in self._paper_models().values() if m.estimator is not self.base.estimator),
+            None,
+        )
+
+    @property
+    def constant(self) -> NominalModel | None:
+        """Nominal model of the constant-forgetting estimator, if a scheme runs one."""
+        m = self._other_estimator()
+        return None if m is None else m.nominal
+
+    @property
+    def constant_cfg(self) -> DiagnosisConfig | None:
+        m = self._other_estimator()
+        return None if m is None else m.config
+
+    @property
+    def signal(self) -> SignalPCADetector | None:
+        """The signal-PCA detector, if a scheme runs one."""
+        return next((m for m in self.models.values() if isinstance(m, SignalPCADetector)), None)
+
+    @property
+    def structured(self) -> StructuredModel | None:
+        """The first structured scheme's model, if one is compared."""
+        return next((m for m in self.models.values() if isinstance(m, StructuredModel)), None)
 
     def describe(self) -> dict[str, Any]:
         """JSON-able description of the off-line part."""
@@ -232,8 +270,8 @@ class MonteCarloPlan:
             "eigenvalues": nom.pca.eigenvalues.tolist(),
             "n_components": nom.pca.n_components,
             "n_training_samples": int(nom.samples.shape[0]),
-            "t2_limits": {k: float(v) for k, v in self.limits.items()},
-            "q_limit": float(self.q_limit),
+            "t2_limits": self.limits,
+            "q_limit": self.q_limit,
             "influence_names": list(self.names),
             "omega_central": self.imx["central"].Omega.tolist(),
             "omega_secant_1.5": self.imx["secant"].Omega.tolist(),
@@ -247,57 +285,78 @@ class MonteCarloPlan:
             "roc_window_s": self.roc_window,
             "horizons_s": list(self.horizons),
             "tail_s": self.tail,
+            "schemes": {v.name: v.description for v in self.variants},
         }
-        if self.constant is not None:
-            lam = self.constant_cfg.forgetting  # a float (build_plan); None for a schedule
+        cf = self._other_estimator()
+        if cf is not None:
+            lam = cf.config.forgetting
             d["constant_forgetting"] = {
-                "lambda": None if isinstance(lam, ForgettingSchedule) else float(lam),
-                "eigenvalues": self.constant.pca.eigenvalues.tolist(),
-                "limit": float(self.constant.limit),
+                "lambda": float(lam) if isinstance(lam, float) else None,
+                "eigenvalues": cf.nominal.pca.eigenvalues.tolist(),
+                "limit": float(cf.nominal.limit),
             }
-        if self.signal is not None:
+        sig = self.signal
+        if sig is not None:
             d["signal_pca"] = {
-                "lags": self.signal.lags,
-                "n_features": self.signal.pca.n_features,
-                "n_components": self.signal.pca.n_components,
-                "eigenvalues": self.signal.pca.eigenvalues.tolist(),
-                "limit": float(self.signal.limit),
+                "lags": sig.lags,
+                "n_features": sig.pca.n_features,
+                "n_components": sig.pca.n_components,
+                "eigenvalues": sig.pca.eigenvalues.tolist(),
+                "limit": float(sig.limit),
             }
         return d
 
 
+def fit_models(
+    schemes: Iterable[Scheme], training, loop: LoopConfig, base: PaperBase | None = None
+) -> dict[str, Any]:
+    """Each scheme's model, by name: one ``fit_many`` per family (the paper's family from
+    ``base`` when given), a scheme without a family by its own ``fit``."""
+    schemes = list(schemes)
+    groups: dict[Any, list[Scheme]] = {}
+    for s in schemes:
+        fam = getattr(s, "family", None)
+        groups.setdefault(("alone", s.name) if fam is None else fam, []).append(s)
+    models: dict[str, Any] = {}
+    for fam, members in groups.items():
+        if isinstance(fam, tuple) and fam[:1] == ("alone",):
+            fitted = [members[0].fit(training, loop)]
+        elif isinstance(fam, PaperFamily) and base is not None:
+            fitted = fam.fit_many(training, loop, members, base=base)
+        else:
+            fitted = fam.fit_many(training, loop, members)
+        models.update({s.name: m for s, m in zip(members, fitted)})
+    return {s.name: models[s.name] for s in schemes}
+
+
 def build_plan(
     scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
-    variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
+    variants: str | Scheme | Iterable[str | Scheme] = DEFAULT_VARIANTS,
     s: Setup | None = None,
     roc: bool = True,
     roc_window: float = 120.0,
-    signal_lags: int = 2,
     fault_time: float = FAULT_TIME,
 ) -> MonteCarloPlan:
-    """Build the off-line part once: one :func:`~fdi_repro.studies.experiments.setup` and its
-    derivatives.
+    """Build the off-line part once: the paper's set-up and one fitted model per scheme.
 
     Parameters
     ----------
     scenarios : sequence of scenario specs
         Scenario specs (:func:`fdi_repro.loop.scenarios.parse_scenario`), or one name.
-    variants : sequence of str or Variant
-        Names from :data:`fdi_repro.schemes.variants.VARIANTS`, or new :class:`Variant` objects.
+    variants : sequence of str or Scheme
+        Registry names (:func:`fdi_repro.schemes.registry.names`) or scheme objects.
     s : Setup, optional
-        The paper's set-up (default :func:`fdi_repro.studies.experiments.setup` ``()``), central
-        influence vectors.
+        The paper's set-up (default :func:`fdi_repro.studies.experiments.setup` ``()``): the
+        shared part of the paper's family (its configuration for the members without one).
     roc : bool
-        Also simulate the open-loop row of the ROC.
+        Also ask the schemes for their ROC statistics (the open-loop row).
     roc_window : float
         Detection window of the ROC [s].
-    signal_lags : int
-        Lags of the signal-PCA vectors.
     fault_time : float
         Fault time of every fault scenario [s] (the paper: 840 s).
     """
     scen = check_scenarios(scenarios)
-    var = check_variants(variants)
+    var = resolve(variants, "variants")
     if not isinstance(roc, (bool, np.bool_)):
         raise ValueError(f"roc must be a bool, got {roc!r}")
     roc_window = check_positive(roc_window, "roc_window")
@@ -316,39 +375,15 @@ def build_plan(
         raise ValueError(
             f"fault_time must be inside the run (< {loop.duration:g} s), got {fault_time:g}"
         )
-    nom = s.nominal
-    a, n = nom.pca.n_components, nom.samples.shape[0]
-    k0, k1 = (int(round(t / loop.Ts)) for t in cfg.training_window)
-    contiguous = nom.samples[: min(k1, loop.n_samples) - max(k0, cfg.order.start)]
-    limits = {
-        v.name: threshold(replace(cfg, threshold=v.threshold), a, n, nom.pca, contiguous)
-        for v in var
-        if v.estimator == "vff"
-    }
-    q_limit = q_limit_window(nom.pca, contiguous, cfg.window, cfg.alpha, cfg.gain)
+    training = simulate(loop, [cfg.training_seed])
     sec = s.influence.secant["1.5"]
-    imx = {"central": s.imx, "secant": InfluenceMatrix(sec.Omega, sec.names, nom.theta_nom)}
-    ccfg = replace(cfg, forgetting=1.0 - loop.Ts / 120.0)
-    constant = signal = structured = None
-    if any(v.estimator in ("constant", "signals", "structured") for v in var):
-        train = simulate(loop, [cfg.training_seed])
-        if any(v.estimator == "constant" for v in var):
-            constant = train_nominal(train, ccfg)
-        if any(v.estimator == "signals" for v in var):
-            signal = signal_pca_detector(train, cfg, signal_lags)
-        if any(v.estimator == "structured" for v in var):
-            structured = fit_structured(train, loop)
+    base = PaperBase.create(cfg, s.nominal, s.imx, InfluenceMatrix(sec.Omega, sec.names), training)
     return MonteCarloPlan(
         setup=s,
         scenarios=scen,
         variants=var,
-        limits=limits,
-        q_limit=q_limit,
-        imx=imx,
-        constant=constant,
-        constant_cfg=ccfg,
-        signal=signal,
-        structured=structured,
+        models=fit_models(var, training, loop, base),
+        base=base,
         roc=bool(roc),
         roc_window=roc_window,
         fault_time=fault_time,
@@ -356,23 +391,6 @@ def build_plan(
 
 
 # --------------------------------------------------------------------------- one chunk
-def _isolation(plan: MonteCarloPlan, theta_keep, fd, onset, imx: InfluenceMatrix, pca):
-    # the decision at every kept sample without trigonometry, angles and magnitudes in the
-    # final tail only; the diagnosis configuration's isolation space, deviation and timing
-    K, kk = theta_keep.shape[1], plan.keep_from
-    an, fm, fi = isolation_signals(
-        theta_keep,
-        fd[:, kk:],
-        onset[:, kk:],
-        imx,
-        pca,
-        plan.setup.diagnosis,
-        record_from=K - plan.ntail,
-        prior_onset=onset[:, :kk].any(axis=1),
-    )
-    return fi, fm, an
-
-
 def _scores(
     x: np.ndarray, arm: int, kf: np.ndarray, window: int, fault_step: int
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -389,7 +407,7 @@ def _scores(
 def run_chunk(
     plan: MonteCarloPlan, scenario_index: ArrayLike, run_index: ArrayLike, seed: int
 ) -> dict[str, Any]:
-    """Simulate and diagnose one chunk of runs by every variant of ``plan``.
+    """Simulate and diagnose one chunk of runs by every scheme of ``plan``.
 
     Parameters
     ----------
@@ -402,185 +420,47 @@ def run_chunk(
     Returns
     -------
     dict
-        ``seed`` (n,), ``variants`` {variant: {column: (n,) array}}, ``roc`` {method:
-        (nominal-region, after-fault, fault-window scores)}.
+        ``seed`` (n,), ``truth`` {``true_label``, ``true_delta``: (n,)}, ``variants``
+        {scheme: {column: (n,) array}}, ``roc`` {statistic: (nominal-region, after-fault,
+        fault-window scores)} and ``roc_limits`` {statistic: operating limit}.
     """
     si = np.asarray(scenario_index, dtype=np.int64)
     ri = np.asarray(run_index, dtype=np.int64)
     scen = [plan.scenarios[i] for i in si]
     seeds = [run_seed(seed, int(i)) for i in ri]
-    base = plan.loop
-    rec = simulate([sc.config(base, plan.fault_time) for sc in scen], seeds)
-    n, K = rec.y.shape
-    Ts, arm, kk, ntail = plan.Ts, plan.arm, plan.keep_from, plan.ntail
-    cfg = plan.setup.diagnosis
-    names = plan.names
-    kf = np.array([plan.fault_step if sc.is_fault else K for sc in scen], dtype=np.int64)
-    true_col = np.array(
-        [names.index(sc.parameter) if sc.parameter in names else -1 for sc in scen], dtype=np.int64
+    truths, metrics, results = diagnose_runs(
+        [sc.config(plan.loop, plan.fault_time) for sc in scen],
+        seeds,
+        plan.variants,
+        plan.models,
+        plan.arm,
+        scenarios=scen,
+        keep_from=plan.keep_from,
+        statistics=plan.roc,
+        horizons=plan.horizons,
+        tail_s=plan.tail,
     )
-    true_delta = np.array([sc.delta for sc in scen])
-    true_code = np.where(true_col >= 0, (true_col + 1) * np.sign(true_delta), 0).astype(np.int64)
-    W = int(round(plan.roc_window / Ts))
-    out: dict[str, Any] = {"seed": np.asarray(seeds, dtype=np.int64), "variants": {}, "roc": {}}
-
-    def columns(
-        onset: NDArray[np.bool_],
-        fd: NDArray[np.bool_],
-        iso: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
-    ) -> dict[str, np.ndarray]:
-        fi, fm, an = iso if iso is not None else (None, None, None)
-        return M.run_metrics(
-            onset,
-            fd,
-            kf,
-            arm,
-            Ts,
-            names,
-            true_code,
-            true_delta,
-            fi=fi,
-            fi_from=kk,
-            fm_tail=fm,
-            an_tail=an,
-            horizons=plan.horizons,
-        )
-
-    # ---- the VFF loop: one stacked row per detection rule that feeds back, plus the open row
-    vff = [v for v in plan.variants if v.estimator == "vff"]
-    fixed = list(dict.fromkeys(v.loop_key for v in vff if v.feedback and v.arming == "fixed"))
-    settled = list(dict.fromkeys(v.loop_key for v in vff if v.feedback and v.arming == "settled"))
-    need_open = plan.roc or any(not v.feedback for v in vff) or bool(settled)
-    rep = {k: next(v for v in vff if v.loop_key == k) for k in fixed + settled}
-    loops: dict[tuple[str | bool, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    pca = plan.setup.nominal.pca
-
-    def stacked(
-        keys: list[tuple[str | bool, ...]], arm_at: int | NDArray[np.int64], open_row: bool
-    ) -> OnlineResult:
-        lims = [plan.limits[rep[k].name] for k in keys] + ([np.inf] if open_row else [])
-        qlims = [plan.q_limit if k[1] else np.inf for k in keys] + ([np.inf] if open_row else [])
-        qon = [bool(k[1]) for k in keys] + ([True] if open_row else [])
-        res = online_arx(
-            rec,
-            pca,
-            cfg,
-            lims,
-            qlims,
-            arm=arm_at,
-            keep_from=kk,
-            q_groups=qon,
-            feedback=[True] * len(keys) + ([False] if open_row else []),
-            trace=[False] * len(keys) + ([True] if open_row else []),
-        )
-        for j, k in enumerate(keys):
-            r = slice(j * n, (j + 1) * n)
-            loops[k] = (res.theta[r], res.fd[r], res.onset[r])
-        return res
-
-    if fixed or need_open:
-        res = stacked(fixed, arm, need_open)
-        if need_open:
-            cdo, qo = res.cd, res.q  # the traced group: the open row
-            th_open = res.theta[len(fixed) * n :]
-            valid = np.broadcast_to(np.arange(K) >= arm + cfg.window - 1, (n, K))
-            if plan.roc:
-                out["roc"]["T2"] = _scores(cdo, arm, kf, W, plan.fault_step)
-                out["roc"]["Q"] = _scores(qo, arm, kf, W, plan.fault_step)
-                comb = np.maximum(
-                    cdo / plan.limits.get("paper", plan.setup.nominal.limit), qo / plan.q_limit
-                )
-                out["roc"]["T2 or Q"] = _scores(comb, arm, kf, W, plan.fault_step)
-            for v in vff:
-                if not v.feedback:
-                    exceed = valid & ((cdo > plan.limits[v.name]) | (v.q & (qo > plan.q_limit)))
-                    onv = latch(exceed, valid, cfg.rearm)
-                    loops[("open", v.name)] = (th_open, exceed, onv)
-        del res
-        if settled:
-            # each run armed once its own estimator has settled: read off the open row
-            latest = min(int(round(plan.settled_latest / Ts)), K - 1)
-            arm_runs = settled_arm(
-                cdo,
-                plan.setup.nominal.limit,
-                cfg.window,
-                arm,
-                max(latest, arm),
-                plan.settled_fraction,
-            )
-            stacked(settled, arm_runs, False)
-    isolated: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    for v in vff:
-        key = v.loop_key if v.feedback else ("open", v.name)
-        th, fdv, onv = loops[key]
-        iso = None
-        if v.influence is not None:
-            ik = (key, v.influence)
-            if ik not in isolated:
-                isolated[ik] = _isolation(plan, th, fdv, onv, plan.imx[v.influence], pca)
-            iso = isolated[ik]
-        out["variants"][v.name] = columns(onv, fdv, iso)
-    loops.clear()  # free the estimates (clear, not del: the closure stacked() names it)
-    isolated.clear()
-
-    # ---- the structured scheme: its own residuals, detection and isolation
-    if plan.structured is not None:
-        sr = run_structured(rec, plan.structured)
-        for v in plan.variants:
-            if v.estimator == "structured":
-                out["variants"][v.name] = M.run_metrics(
-                    sr.onset,
-                    sr.fd,
-                    kf,
-                    arm,
-                    Ts,
-                    names,
-                    true_code,
-                    true_delta,
-                    fi=sr.fi[:, kk:],
-                    fi_from=kk,
-                    magnitude_tail=sr.magnitude[:, -ntail:],
-                    horizons=plan.horizons,
-                )
-        del sr
-
-    # ---- constant forgetting: its own nominal model, no feedback
-    if plan.constant is not None:
-        cn = plan.constant
-        rc = online_arx(rec, cn.pca, plan.constant_cfg, [cn.limit], arm=arm, keep_from=kk)
-        imx_c = InfluenceMatrix(plan.imx["central"].Omega, names, cn.theta_nom)
-        for v in plan.variants:
-            if v.estimator == "constant":
-                iso = (
-                    None
-                    if v.influence is None
-                    else _isolation(
-                        plan,
-                        rc.theta,
-                        rc.fd,
-                        rc.onset,
-                        imx_c
-                        if v.influence == "central"
-                        else InfluenceMatrix(plan.imx[v.influence].Omega, names, cn.theta_nom),
-                        cn.pca,
-                    )
-                )
-                out["variants"][v.name] = columns(rc.onset, rc.fd, iso)
-        out["roc"]["constant-forgetting T2"] = _scores(rc.cd, arm, kf, W, plan.fault_step)
-        del rc
-
-    # ---- traditional PCA on the signals
-    if plan.signal is not None:
-        cds, fds, ons = plan.signal.detect(rec)
-        for v in plan.variants:
-            if v.estimator == "signals":
-                out["variants"][v.name] = columns(ons, fds, None)
-        out["roc"]["signal-pca T2"] = _scores(cds, arm, kf, W, plan.fault_step)
-
-    # ---- score columns of each variant (its own statistic's ROC scores)
+    n, K = len(scen), plan.K
+    kf = truths.fault_step
+    W = int(round(plan.roc_window / plan.Ts))
+    out: dict[str, Any] = {
+        "seed": np.asarray(seeds, dtype=np.int64),
+        "truth": {"true_label": truths.labels(plan.names), "true_delta": truths.delta},
+        "variants": metrics,
+        "roc": {},
+        "roc_limits": {},
+    }
+    for r in results.values():
+        for name, trace in r.statistics.items():
+            if name not in out["roc"]:
+                out["roc"][name] = _scores(trace, plan.arm, kf, W, plan.fault_step)
+                out["roc_limits"][name] = r.statistic_limits.get(name)
+    del results
+    # ---- score columns of each scheme (its own statistic's ROC scores)
+    nan = (np.full(n, np.nan),) * 3
     for v in plan.variants:
         c = out["variants"][v.name]
-        pre, post, _ = out["roc"].get(v.statistic, (np.full(n, np.nan),) * 3)
+        pre, post, _ = out["roc"].get(getattr(v, "statistic", None), nan)
         c["score_nominal_region"] = pre
         c["score_after_fault"] = np.where(kf < K, post, np.nan)
     return out
@@ -624,8 +504,9 @@ class MonteCarloResult:
         Runs per scenario.
     seed : int
     table : dict of str -> ndarray
-        One entry per run x variant (columns :data:`COLUMNS` plus ``magnitude_<name>`` and
-        ``angle_<name>`` per influence vector), ordered by variant, scenario, run.
+        One entry per run x scheme (columns :data:`COLUMNS` plus ``magnitude_<name>`` and
+        ``angle_<name>`` per influence vector, NaN for a scheme without them), ordered by
+        scheme, scenario, run.
     roc : dict of str -> dict of str -> ndarray
         ``method -> {"nominal_region", "after_fault", "fault_window"}`` scores, each (S*N,),
         ordered by scenario and run; ``roc_scenario`` gives each entry's scenario name.
@@ -633,6 +514,8 @@ class MonteCarloResult:
     elapsed_s : float
     workers : int
     chunk_size : int
+    roc_limits : dict of str -> float
+        The operating limit of each ROC statistic (its detector's threshold).
 
     Notes
     -----
@@ -652,6 +535,7 @@ class MonteCarloResult:
     elapsed_s: float
     workers: int
     chunk_size: int
+    roc_limits: dict[str, float] = field(default_factory=dict)
 
     def rows(self, variant: str | None = None, scenario: str | None = None) -> np.ndarray:
         """Boolean mask of the table rows of a variant and/or scenario."""
@@ -697,7 +581,7 @@ def _progress(total: int, enabled: bool) -> _Bar:
 def run_montecarlo(
     n_runs: int,
     scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
-    variants: str | Variant | Iterable[str | Variant] = DEFAULT_VARIANTS,
+    variants: str | Scheme | Iterable[str | Scheme] = DEFAULT_VARIANTS,
     seed: int = DEFAULT_SEED,
     workers: int = 1,
     chunk_size: int = 250,
@@ -706,7 +590,7 @@ def run_montecarlo(
     roc: bool = True,
     roc_window: float = 120.0,
 ) -> MonteCarloResult:
-    """Monte Carlo evaluation: ``n_runs`` runs of every scenario, diagnosed by every variant.
+    """Monte Carlo evaluation: ``n_runs`` runs of every scenario, diagnosed by every scheme.
 
     Parameters
     ----------
@@ -715,8 +599,9 @@ def run_montecarlo(
     scenarios : sequence
         Scenario specs (default :data:`~fdi_repro.loop.scenarios.DEFAULT_SCENARIOS`); ignored when
         ``plan`` is given.
-    variants : sequence of str or Variant
-        Default all of :data:`~fdi_repro.schemes.variants.VARIANTS`; ignored when ``plan`` is given.
+    variants : sequence of str or Scheme
+        Registry names or schemes (default
+        :data:`~fdi_repro.schemes.variants.DEFAULT_VARIANTS`); ignored when ``plan`` is given.
     seed : int >= 0
         Base seed (:func:`~fdi_repro.loop.scenarios.run_seed`).
     workers : int >= 1
@@ -815,12 +700,12 @@ def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chu
         "scenario": scen_names,
         "parameter": np.array([plan.scenarios[i].parameter or "" for i in si_all], dtype=object),
         "factor": np.array([plan.scenarios[i].factor for i in si_all]),
-        "true_delta": np.array([plan.scenarios[i].delta for i in si_all]),
-        "true_label": np.array([plan.scenarios[i].label for i in si_all], dtype=object),
+        "true_delta": np.concatenate([r["truth"]["true_delta"] for r in results]),
+        "true_label": np.concatenate([r["truth"]["true_label"] for r in results]),
         "run": ri_all.astype(np.int64),
         "seed": seeds,
     }
-    table: dict = {}
+    parts = []
     for v in plan.variant_names:
         part = {
             k: np.concatenate([r["variants"][v][k] for r in results])
@@ -828,15 +713,20 @@ def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chu
         }
         part.update(base)
         part["variant"] = np.full(si_all.size, v, dtype=object)
-        for k, x in part.items():
-            table.setdefault(k, []).append(x)
+        parts.append(part)
+    keys = list(dict.fromkeys(k for part in parts for k in part))
+    table: dict = {}
+    for part in parts:
+        for k in keys:
+            # a column a scheme does not have (e.g. the angles of a detection-only scheme)
+            table.setdefault(k, []).append(part[k] if k in part else np.full(si_all.size, np.nan))
     table = {k: np.concatenate(v) for k, v in table.items()}
     order = list(COLUMNS) + sorted(k for k in table if k not in COLUMNS)
     table = {k: table[k] for k in order if k in table}
     roc = {
         m: {
             key: np.concatenate([r["roc"][m][j] for r in results])
-            for j, key in enumerate(("nominal_region", "after_fault", "fault_window"))
+            for j, key in enumerate(ROC_PARTS)
         }
         for m in results[0]["roc"]
     }
@@ -850,4 +740,5 @@ def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chu
         elapsed_s=elapsed,
         workers=workers,
         chunk_size=chunk_size,
+        roc_limits=dict(results[0]["roc_limits"]),
     )

@@ -214,6 +214,8 @@ def _run_estimator(
     )
     rows: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     stats: dict[str, np.ndarray] = {}
+    first = members[0][1]
+    const = _constant_name(members[0][0]) if not adaptive else ""
 
     def stacked(keys, arm_at, open_row: bool, tag: tuple[Any, ...]):
         lims = [k[0] for k in keys] + ([math.inf] if open_row else [])
@@ -245,16 +247,15 @@ def _run_estimator(
             cdo, qo = res.cd, res.q
             th_open = res.theta[len(fixed) * N :]
         elif not adaptive:
-            stats[_constant_name(members[0][0])] = res.cd
+            stats[const] = res.cd
         del res
     if cdo is not None and qo is not None:
         if adaptive and statistics:
-            base = members[0][1]
             stats["T2"] = cdo
             stats["Q"] = qo
-            stats["T2 or Q"] = np.maximum(cdo / base.base_limit, qo / base.q_limit)
+            stats["T2 or Q"] = np.maximum(cdo / first.base_limit, qo / first.q_limit)
         elif not adaptive:
-            stats[_constant_name(members[0][0])] = cdo
+            stats[const] = cdo
         valid = np.broadcast_to(np.arange(K) >= arm + cfg.window - 1, (N, K))
         for s, m in members:
             if not s.feedback:
@@ -273,6 +274,16 @@ def _run_estimator(
                 )
             )
             stacked(keys, arm_runs, False, ("settled", frac, latest_s))
+    limits = {
+        k: float(v)
+        for k, v in (
+            ("T2", first.base_limit),
+            ("Q", first.q_limit),
+            ("T2 or Q", 1.0),
+            (const, est.nominal.limit),
+        )
+        if k in stats
+    }
     isolated: dict[tuple[Any, ...], tuple[np.ndarray, ...]] = {}
     out = []
     for s, m in members:
@@ -301,6 +312,7 @@ def _run_estimator(
                 fm=fm,
                 an=an,
                 statistics=stats,
+                statistic_limits=limits,
             )
         )
     return out

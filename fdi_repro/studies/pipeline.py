@@ -1,0 +1,316 @@
+"""One composition of a study: simulate -> schemes (on-line, isolation) -> per-run metrics.
+
+* :class:`Truth` is what a run's fault schedule says the correct diagnosis is: the one place
+  where true labels, codes, relative changes and fault samples are made (:func:`run_truth`;
+  :class:`Truths` holds one per run).
+* :func:`run_schemes` runs schemes on records through their families (members of one
+  :class:`~fdi_repro.schemes.base.Family` share their work: one call of ``run_many``); a scheme
+  without a family runs alone.
+* :func:`scheme_metrics` turns a :class:`~fdi_repro.schemes.base.SchemeResult` and the runs'
+  truths into the per-run numbers of :func:`fdi_repro.studies.metrics.run_metrics`.
+* :func:`diagnose_runs` is the three together: the Monte Carlo
+  (:func:`fdi_repro.studies.montecarlo.run_chunk`) and the evaluation run every scheme this way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .._validate import check_int, check_positive
+from ..loop.scenarios import Scenario, fault_label
+from ..loop.simulation import LoopConfig, SimRecord, simulate
+from ..schemes.base import Scheme, SchemeResult
+from . import metrics as M
+
+__all__ = [
+    "Truth",
+    "Truths",
+    "run_truth",
+    "run_schemes",
+    "scheme_metrics",
+    "diagnose_runs",
+]
+
+
+@dataclass(frozen=True)
+class Truth:
+    """The correct diagnosis of one run.
+
+    Attributes
+    ----------
+    parameter : str or None
+        The faulty parameter (the first fault of the schedule); None without a fault.
+    sign : int
+        +1 increase, -1 decrease, 0 no fault.
+    delta : float
+        True relative change ``Delta gamma = factor - 1`` (0 without a fault).
+    fault_step : int
+        First faulty sample (``K``, the run's length, without a fault).
+    """
+
+    parameter: str | None
+    sign: int
+    delta: float
+    fault_step: int
+
+    @property
+    def is_fault(self) -> bool:
+        return self.parameter is not None
+
+    def label(self, names: Sequence[str]) -> str:
+        """The correct label for a scheme whose templates are ``names``: ``"R+"``, ``"Kp-"``...,
+        ``"none"`` (today the fault's own label also outside ``names``, e.g. ``"J+"``)."""
+        return fault_label(self.parameter, self.sign)
+
+    def code(self, names: Sequence[str]) -> int:
+        """``+-(j + 1)`` of the fault in ``names``; 0 without a fault or outside ``names``."""
+        names = tuple(names)
+        if self.parameter is None or self.parameter not in names or self.sign == 0:
+            return 0
+        return (names.index(self.parameter) + 1) * self.sign
+
+
+def run_truth(config: LoopConfig, K: int, scenario: Scenario | None = None) -> Truth:
+    """The truth of a run of ``config`` with ``K`` samples (its earliest fault).
+
+    ``scenario`` (the run's :class:`~fdi_repro.loop.scenarios.Scenario`, when there is one) is
+    where a scenario's own statement of its truth enters.
+    """
+    if not isinstance(config, LoopConfig):
+        raise ValueError(f"config must be a LoopConfig, got {type(config).__name__}")
+    K = check_int(K, "K", minimum=1)
+    if not config.faults:
+        return Truth(None, 0, 0.0, K)
+    f = min(config.faults, key=config.fault_step)
+    return Truth(f.parameter, f.sign, f.factor - 1.0, min(config.fault_step(f), K))
+
+
+@dataclass(frozen=True, eq=False)
+class Truths:
+    """The :class:`Truth` of each of ``N`` runs, as arrays.
+
+    Attributes
+    ----------
+    runs : tuple of Truth
+    """
+
+    runs: tuple[Truth, ...]
+
+    @classmethod
+    def of_records(cls, records: SimRecord, scenarios: Sequence[Scenario] | None = None) -> Truths:
+        """The truths of the runs of ``records`` (their configurations, and their scenarios
+        when given)."""
+        if not isinstance(records, SimRecord):
+            raise ValueError(f"records must be a SimRecord, got {type(records).__name__}")
+        K = records.y.shape[1]
+        sc: Sequence[Scenario | None] = (
+            [None] * records.n_runs if scenarios is None else list(scenarios)
+        )
+        if len(sc) != records.n_runs:
+            raise ValueError(f"scenarios must have one entry per run ({records.n_runs})")
+        return cls(tuple(run_truth(c, K, s) for c, s in zip(records.configs, sc)))
+
+    def __len__(self) -> int:
+        return len(self.runs)
+
+    @property
+    def fault_step(self) -> np.ndarray:
+        """(N,) int64."""
+        return np.array([t.fault_step for t in self.runs], dtype=np.int64)
+
+    @property
+    def delta(self) -> np.ndarray:
+        """(N,) float."""
+        return np.array([t.delta for t in self.runs], dtype=float)
+
+    def labels(self, names: Sequence[str]) -> np.ndarray:
+        """(N,) object array of :meth:`Truth.label`."""
+        return np.array([t.label(names) for t in self.runs], dtype=object)
+
+    def codes(self, names: Sequence[str]) -> np.ndarray:
+        """(N,) int64 of :meth:`Truth.code`."""
+        return np.array([t.code(names) for t in self.runs], dtype=np.int64)
+
+
+def run_schemes(
+    records: SimRecord,
+    schemes: Sequence[Scheme],
+    models: Mapping[str, Any],
+    *,
+    keep_from: int = 0,
+    statistics: bool = False,
+) -> dict[str, SchemeResult]:
+    """Every scheme's result on ``records``, by name; members of a family run together.
+
+    Parameters
+    ----------
+    records : SimRecord
+    schemes : sequence of Scheme
+    models : mapping of str to model
+        Each scheme's fitted model, by name.
+    keep_from : int
+        First sample whose isolation is needed (a family may skip the samples before it).
+    statistics : bool
+        Ask the families for the open-loop statistics of a ROC.
+    """
+    groups: dict[Any, list[Scheme]] = {}
+    for s in schemes:
+        if s.name not in models:
+            raise ValueError(f"models: no model for scheme {s.name!r}")
+        fam = getattr(s, "family", None)
+        groups.setdefault(("alone", s.name) if fam is None else fam, []).append(s)
+    out: dict[str, SchemeResult] = {}
+    for fam, members in groups.items():
+        if isinstance(fam, tuple) and fam[:1] == ("alone",):
+            results = [members[0].run(records, models[members[0].name])]
+        else:
+            results = fam.run_many(
+                records,
+                [(s, models[s.name]) for s in members],
+                keep_from=keep_from,
+                statistics=statistics,
+            )
+        for s, r in zip(members, results):
+            if not isinstance(r, SchemeResult):
+                raise ValueError(
+                    f"scheme {s.name!r} returned a {type(r).__name__}, not a SchemeResult"
+                )
+            if r.shape != records.y.shape or r.fi_from > keep_from:
+                raise ValueError(
+                    f"scheme {s.name!r}: a result of shape {r.shape} from sample {r.fi_from}, "
+                    f"expected {records.y.shape} from sample <= {keep_from}"
+                )
+            out[s.name] = r
+    return {s.name: out[s.name] for s in schemes}
+
+
+def scheme_metrics(
+    result: SchemeResult,
+    truths: Truths,
+    arm: int,
+    *,
+    horizons: Sequence[float] = (1.0, 30.0, 120.0),
+    tail_s: float = 30.0,
+    isolates: bool = True,
+    from_step: int | None = None,
+) -> dict[str, np.ndarray]:
+    """The per-run numbers (:func:`fdi_repro.studies.metrics.run_metrics`) of a result.
+
+    Parameters
+    ----------
+    result : SchemeResult
+    truths : Truths
+        One per run of ``result``.
+    arm : int
+        First monitored sample (false alarms count from it).
+    horizons : sequence of float
+        Times after the detection [s] at which the isolation is read.
+    tail_s : float
+        Averaging time of the final magnitudes and angles [s].
+    isolates : bool
+        False for a detection-only scheme (labels "none"/"undetected"/"censored" only).
+    from_step : int, optional
+        First sample of the isolation read (default ``result.fi_from``; later samples only).
+    """
+    if not isinstance(result, SchemeResult):
+        raise ValueError(f"result must be a SchemeResult, got {type(result).__name__}")
+    if not isinstance(truths, Truths) or len(truths) != result.shape[0]:
+        raise ValueError(f"truths must be Truths of the {result.shape[0]} runs of result")
+    Ts = result.Ts
+    N, K = result.shape
+    ntail = max(1, int(round(check_positive(tail_s, "tail_s") / Ts)))
+    names = tuple(result.names)
+    k0 = result.fi_from if from_step is None else max(int(from_step), result.fi_from)
+    off = k0 - result.fi_from
+    kw: dict[str, Any] = {}
+    if isolates:
+        kw["fi"] = np.asarray(result.fi)[:, off:]
+        kw["fi_from"] = k0
+        if result.fm is not None and result.an is not None:
+            kw["fm_tail"] = result.fm[:, -ntail:]
+            kw["an_tail"] = result.an[:, -ntail:]
+        else:
+            kw["magnitude_tail"] = np.asarray(result.magnitude)[:, -ntail:]
+    return M.run_metrics(
+        result.onset,
+        result.fd,
+        truths.fault_step,
+        arm,
+        Ts,
+        names,
+        truths.codes(names),
+        truths.delta,
+        horizons=horizons,
+        **kw,
+    )
+
+
+def diagnose_runs(
+    configs: Sequence[LoopConfig],
+    seeds: Sequence[int],
+    schemes: Sequence[Scheme],
+    models: Mapping[str, Any],
+    arm: int,
+    *,
+    scenarios: Sequence[Scenario] | None = None,
+    keep_from: int | None = None,
+    statistics: bool = False,
+    horizons: Sequence[float] = (1.0, 30.0, 120.0),
+    tail_s: float = 30.0,
+) -> tuple[Truths, dict[str, dict[str, np.ndarray]], dict[str, SchemeResult]]:
+    """Simulate one run per ``(config, seed)`` and diagnose every run by every scheme.
+
+    Parameters
+    ----------
+    configs, seeds : sequences of equal length
+        Loop configuration (a fault schedule) and noise seed of each run.
+    schemes : sequence of Scheme
+    models : mapping of str to model
+    arm : int
+        First monitored sample.
+    scenarios : sequence of Scenario, optional
+        The scenario of each run (its truth).
+    keep_from : int, optional
+        First sample whose isolation is read (default: the earliest fault, or the final tail).
+    statistics : bool
+        Also ask for the ROC statistics.
+    horizons, tail_s
+        See :func:`scheme_metrics`.
+
+    Returns
+    -------
+    truths : Truths
+    metrics : dict
+        ``scheme name -> column -> (N,) array``.
+    results : dict
+        ``scheme name -> SchemeResult``.
+    """
+    configs, seeds = list(configs), list(seeds)
+    if len(configs) != len(seeds):
+        raise ValueError(
+            f"configs and seeds have mismatched lengths {len(configs)} and {len(seeds)}"
+        )
+    records = simulate(configs, seeds)
+    truths = Truths.of_records(records, scenarios)
+    K = records.y.shape[1]
+    if keep_from is None:
+        ntail = max(1, int(round(tail_s / records.Ts)))
+        keep_from = min(int(truths.fault_step.min()), K - ntail)
+    results = run_schemes(records, schemes, models, keep_from=keep_from, statistics=statistics)
+    metrics = {
+        s.name: scheme_metrics(
+            results[s.name],
+            truths,
+            arm,
+            horizons=horizons,
+            tail_s=tail_s,
+            isolates=getattr(s, "isolates", True),
+            from_step=keep_from,
+        )
+        for s in schemes
+    }
+    return truths, metrics, results
