@@ -4,8 +4,14 @@
 runs the paper's experiments with the embedded defaults and writes ``results.json``,
 ``fig1.png`` ... ``fig5.png`` and ``comparison.md`` into ``DIR``.
 
-``fdi-repro montecarlo --runs N --out DIR [--scenarios ...] [--workers W]`` runs the Monte Carlo
-evaluation of the "Beyond the paper" chapter.
+``fdi-repro montecarlo --runs N --out DIR [--scenarios ...] [--variants ...] [--workers W]`` runs
+the Monte Carlo evaluation of the "Beyond the paper" chapter with schemes of the registry
+(:mod:`fdi_repro.schemes.registry`).
+
+``--plugin MODULE`` (``montecarlo`` and ``reproduce``, repeatable) imports ``MODULE`` first: a
+module that registers schemes (``fdi_repro.schemes.registry.register``) makes them available to
+``--variants`` and ``--scheme`` (e.g. ``fdi-repro montecarlo --plugin my_schemes --variants paper
+toy``; ``MODULE`` must be importable: on ``PYTHONPATH`` or installed).
 
 ``fdi-repro readings --seeds N --out DIR [--axes AXIS[=V1,V2] ...] [--resume]`` searches the
 readings of the paper (:mod:`fdi_repro.studies.readings`) and writes ``readings.csv``,
@@ -85,11 +91,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument(
         "--scheme",
-        choices=("paper", "structured"),
         default="paper",
-        help="diagnosis scheme: the paper's (default), or the structured scheme of "
-        "the chapter 'A diagnosis that works' (writes its own results and figures)",
+        metavar="SCHEME",
+        help="diagnosis scheme of the registry: the paper's (default: the full reproduction), "
+        "or any other (e.g. structured, the scheme of the chapter 'A diagnosis that works'): "
+        "F1a and F1b diagnosed by it, with its own results table",
     )
+    _plugin_argument(r)
     m = sub.add_parser("montecarlo", help="Monte Carlo evaluation of the diagnosis scheme")
     _montecarlo_arguments(m)
     g = sub.add_parser("readings", help="search the readings of the paper over many seeds")
@@ -219,9 +227,29 @@ def _readings(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plugin_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import MODULE first (it registers schemes; repeatable)",
+    )
+
+
+def _load_plugins(modules) -> None:
+    from .schemes.registry import load_plugin
+
+    for m in modules or ():
+        try:
+            load_plugin(m)
+        except ValueError as exc:
+            raise ValueError(f"--{exc}") from None
+
+
 def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of ``fdi-repro montecarlo``."""
-    from .schemes.variants import VARIANTS
+    from .schemes.variants import DEFAULT_VARIANTS
     from .studies.experiments import DEFAULT_SEED
 
     parser.add_argument("--runs", type=int, default=1000, help="runs per scenario (default 1000)")
@@ -243,8 +271,10 @@ def _montecarlo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentP
         nargs="+",
         default=None,
         metavar="VARIANT",
-        help=f"subset of {', '.join(VARIANTS)} (default all)",
+        help="schemes of the registry (default: "
+        f"{', '.join(DEFAULT_VARIANTS)}; more with --plugin)",
     )
+    _plugin_argument(parser)
     parser.add_argument(
         "--workers",
         type=int,
@@ -286,10 +316,12 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from ._validate import check_int, check_positive
     from .figures.montecarlo import write_outputs
     from .loop.scenarios import DEFAULT_SCENARIOS, check_scenarios
-    from .schemes.variants import DEFAULT_VARIANTS, check_variants
+    from .schemes.registry import resolve
+    from .schemes.variants import DEFAULT_VARIANTS
     from .studies.montecarlo import build_plan, run_montecarlo
     from .studies.summary import headline
 
+    _load_plugins(args.plugin)
     runs = check_int(args.runs, "--runs", minimum=1)
     workers = check_int(args.workers, "--workers", minimum=1)
     chunk = check_int(args.chunk_size, "--chunk-size", minimum=1)
@@ -297,7 +329,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     scen = _split(args.scenarios)
     var = _split(args.variants)
     scen = DEFAULT_SCENARIOS if scen is None else check_scenarios(scen)
-    var = DEFAULT_VARIANTS if var is None else check_variants(var)
+    var = resolve(DEFAULT_VARIANTS if var is None else var, "--variants")
     roc_window = check_positive(args.roc_window, "--roc-window")
     plan = build_plan(scen, var, roc=True, roc_window=roc_window)
     res = run_montecarlo(
@@ -319,14 +351,18 @@ def _reproduce(args: argparse.Namespace) -> int:
     from .loop.scenarios import fault_label
     from .loop.simulation import LoopConfig
     from .schemes.paper.config import DiagnosisConfig
+    from .schemes.registry import SCHEMES
     from .studies.outputs import write_text
     from .studies.results import comparison_markdown, dumps, reproduce
 
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
     loop = LoopConfig() if args.delay is None else LoopConfig(delay=args.delay)
-    if args.scheme == "structured":
-        return _reproduce_structured(args, loop)
+    _load_plugins(args.plugin)
+    if args.scheme not in SCHEMES:
+        raise ValueError(f"--scheme: unknown scheme {args.scheme!r}; choose from {SCHEMES.names()}")
+    if args.scheme != "paper":
+        return _reproduce_scheme(args, loop, SCHEMES.get(args.scheme))
     diag = DiagnosisConfig(threshold=args.threshold, training=args.training)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -355,93 +391,86 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _reproduce_structured(args: argparse.Namespace, loop) -> int:
-    """``reproduce --scheme structured``: the paper's two faults diagnosed by the structured
-    scheme, beside the paper's reported numbers."""
+def _reproduce_scheme(args: argparse.Namespace, loop, scheme) -> int:
+    """``reproduce --scheme NAME``: the paper's two faults diagnosed by a registry scheme,
+    beside the paper's reported numbers (and the scheme's figure, if it offers its signals)."""
     from .figures.schemes import fig_structured
     from .loop.simulation import simulate
-    from .schemes.structured import fit_structured, run_structured, structured_signals
+    from .schemes.paper.config import DiagnosisConfig
     from .studies.experiments import PAPER, experiment_config
-    from .studies.metrics import run_metrics
     from .studies.outputs import write_json, write_text
+    from .studies.pipeline import diagnose_runs
 
+    name = scheme.name
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     _say(
-        f"fdi-repro: F1a and F1b with the structured scheme, seed {args.seed}, "
+        f"fdi-repro: F1a and F1b with the {name} scheme, seed {args.seed}, "
         f"loop delay d = {loop.delay}"
     )
-    model = fit_structured(simulate(loop.nominal(), [20051]), loop.nominal())
+    cfg = DiagnosisConfig()
+    model = scheme.fit(simulate(loop.nominal(), [cfg.training_seed]), loop.nominal())
     cfgs = [experiment_config(n, loop) for n in ("F1a", "F1b")]
-    rec = simulate(cfgs, [args.seed, args.seed])
-    res = run_structured(rec, model)
-    sig = structured_signals(rec, model)
-    kf = np.array([c.fault_step(c.faults[0]) for c in cfgs])
-    m = run_metrics(
-        res.onset,
-        res.fd,
-        kf,
-        int(round(model.config.arm / rec.Ts)),
-        rec.Ts,
-        model.names,
-        np.array([1, -1]),
-        np.array([0.5, -0.5]),
-        fi=res.fi,
-        magnitude_tail=res.magnitude[:, -int(round(30.0 / rec.Ts)) :],
-    )
+    arm = cfg.arm_step(loop.Ts)
+    dg = diagnose_runs(cfgs, [args.seed, args.seed], [scheme], {name: model}, arm, keep_from=0)
+    rec, m, res = dg.records, dg.metrics[name], dg.results[name]
     runs = {}
     lines = [
-        "# The paper's faults diagnosed by the structured scheme "
+        f"# The paper's faults diagnosed by the {name} scheme "
         f"(seed {args.seed}, loop delay d = {loop.delay})",
         "",
-        "| fault | quantity | paper (its own scheme) | structured scheme |",
+        f"| fault | quantity | paper (its own scheme) | {name} scheme |",
         "|---|---|---|---|",
     ]
-    for j, name in enumerate(("F1a", "F1b")):
+    signals = getattr(scheme, "signals", None)
+    for j, fault in enumerate(("F1a", "F1b")):
         d = {k: (v[j].item() if hasattr(v[j], "item") else v[j]) for k, v in m.items()}
-        runs[name] = d
-        p = PAPER[name]
-        want = "R+" if name == "F1a" else "R-"
+        runs[fault] = d
+        p = PAPER[fault]
+        want = "R+" if fault == "F1a" else "R-"
+        delay = d["detection_delay_s"]
         lines += [
-            f"| {name} | detection delay | {p['detection_delay_s']:g} s | "
-            f"{d['detection_delay_s']:.1f} s |",
-            f"| {name} | isolated (120 s after detection) | {want}, within 1 s | "
+            f"| {fault} | detection delay | {p['detection_delay_s']:g} s | "
+            + ("not detected" if not np.isfinite(delay) else f"{delay:.1f} s")
+            + " |",
+            f"| {fault} | isolated (120 s after detection) | {want}, within 1 s | "
             f"{d['label_120s']} |",
-            f"| {name} | time from the fault to a held correct isolation | – | "
+            f"| {fault} | time from the fault to a held correct isolation | – | "
             + (
                 "never"
                 if not np.isfinite(d["held_isolation_s"])
                 else f"{d['held_isolation_s']:.1f} s"
             )
             + " |",
-            f"| {name} | estimated magnitude | "
+            f"| {fault} | estimated magnitude | "
             + (f"about {p['fault_magnitude']:g}" if "fault_magnitude" in p else "–")
             + f" (true {p['true_magnitude']:g}) | {d['magnitude']:+.3f} |",
         ]
-        fig_structured(
-            rec,
-            res,
-            sig,
-            run=j,
-            title=f"{name} diagnosed by the structured scheme",
-            path=out / f"fig{2 + j}_structured.png",
-            window=(780.0, 960.0),
-        )
+        if signals is not None:
+            fig_structured(
+                rec,
+                res,
+                signals(rec, model),
+                run=j,
+                title=f"{fault} diagnosed by the {name} scheme",
+                path=out / f"fig{2 + j}_{name}.png",
+                window=(780.0, 960.0),
+            )
     write_json(
-        out / "results_structured.json",
+        out / f"results_{name}.json",
         {
             "seed": args.seed,
             "loop_delay_samples": loop.delay,
+            "scheme": name,
+            "description": scheme.description,
             "runs": runs,
-            "cusum_threshold": model.config.threshold,
-            "decision_delay_samples": model.decision_delay,
         },
     )
-    write_text(out / "comparison_structured.md", "\n".join(lines) + "\n")
-    for name, d in runs.items():
+    write_text(out / f"comparison_{name}.md", "\n".join(lines) + "\n")
+    for fault, d in runs.items():
         _say(
-            f"  {name}: detection delay {d['detection_delay_s']:.1f} s, "
+            f"  {fault}: detection delay {d['detection_delay_s']:.1f} s, "
             f"isolated {d['label_120s']} 120 s after detection"
         )
     _say(f"fdi-repro: done in {time.perf_counter() - t0:.1f} s; outputs in {out}/")

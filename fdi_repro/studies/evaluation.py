@@ -16,8 +16,9 @@ Wilson interval (:func:`fdi_repro.studies.metrics.wilson_interval`) and its numb
 
 Labels: ``"R+"``, ``"Kp-"``... for codes ``+-(j + 1)``, ``"unknown"`` for
 :data:`~fdi_repro.isolate.influence_matrix.UNKNOWN`, ``"not yet"`` for 0 while the alarm is on,
-``"none"`` for 0 with the alarm off, ``"undetected"`` when there is no detection (or the horizon
-falls after the end of the run).
+``"none"`` for 0 with the alarm off, ``"undetected"`` when there is no detection, ``"censored"``
+when the horizon after the detection falls past the end of the run (not observed: left out of
+the fraction, issue 16).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ import numpy as np
 from .._validate import check_positive
 from ..schemes.base import SchemeResult
 from . import metrics as M
+from .pipeline import Truth, Truths, scheme_metrics
 
 __all__ = ["TARGETS", "evaluate_scenario", "fraction"]
 
@@ -66,8 +68,10 @@ def evaluate_scenario(
 ) -> dict[str, Any]:
     """Target measures of one scenario (all runs of ``result`` share the scenario).
 
-    The per-run numbers are those of :func:`fdi_repro.studies.metrics.run_metrics` (the definitions
-    of the Monte Carlo too); this function summarises them with intervals.
+    The per-run numbers are those of :func:`fdi_repro.studies.pipeline.scheme_metrics` (the
+    definitions of the Monte Carlo too); this function summarises them with intervals.  A run
+    whose horizon falls past its end is *censored*: left out of the fraction's ``n`` and
+    counted in ``censored``.
 
     Parameters
     ----------
@@ -89,8 +93,10 @@ def evaluate_scenario(
         ``n_runs``, ``false_alarms`` (``count``, ``hours``, ``per_hour``, ``per_hour_ci``,
         ``fraction_runs``) and, for a fault, ``detected_within`` , ``correct_after_detection``,
         ``correct_end``, ``held``, ``median_time_to_held_isolation_s``, ``detection_delay_s``,
-        ``labels_after_detection`` (counts), ``unknown_declared``, ``named_template`` and
-        ``magnitude_median``.
+        ``labels_after_detection`` (counts), ``unknown_declared``, ``named_template``,
+        ``magnitude_median`` and ``censored`` (``detected_within``: undetected runs that end
+        before the horizon; ``after_detection``: detected runs whose horizon after the
+        detection falls past their end).
     """
     if not isinstance(result, SchemeResult):
         raise ValueError(f"result must be a SchemeResult, got {type(result).__name__}")
@@ -100,23 +106,10 @@ def evaluate_scenario(
     kf = K if parameter is None else int(fault_step)
     if not 0 <= arm_step <= kf <= K:
         raise ValueError(f"arm_step and fault_step must satisfy 0 <= arm <= fault <= K = {K}")
+    truth = Truth.of_fault(parameter, factor, kf, K)
+    truths = Truths((truth,) * N)
     names = tuple(result.names)
-    true = 0
-    if parameter is not None and parameter in names:
-        true = (names.index(parameter) + 1) * (1 if factor > 1 else -1)
-    m = M.run_metrics(
-        result.onset,
-        result.fd,
-        kf,
-        arm_step,
-        Ts,
-        names,
-        true,
-        factor - 1.0,
-        fi=result.fi,
-        horizons=(horizon_s,),
-        magnitude_tail=np.asarray(result.magnitude)[:, -1:],
-    )
+    m = scheme_metrics(result, truths, arm_step, horizons=(horizon_s,), tail_s=Ts)
     out = {"scheme": result.scheme, "n_runs": N, "parameter": parameter, "factor": factor}
     hours = float(np.sum(m["monitored_nominal_s"])) / 3600.0
     if hours > 0:
@@ -131,18 +124,25 @@ def evaluate_scenario(
     if parameter is None:
         return out
     delay = m["detection_delay_s"]
-    out["detected_within"] = fraction(int(np.sum(delay <= horizon_s)), N)
+    within = delay <= horizon_s
+    # not detected within the horizon, and the run ends sooner: not observed
+    cens_det = ~within & (m["observed_after_fault_s"] < horizon_s)
+    out["detected_within"] = fraction(int(np.sum(within)), N - int(cens_det.sum()))
     out["detected_ever"] = fraction(int(np.sum(np.isfinite(delay))), N)
     out["detection_delay_s"] = M.quantile_summary(delay)
     at = m[f"label_{horizon_s:g}s"]
+    cens = at == M.CENSORED
+    n_obs = N - int(cens.sum())
+    out["censored"] = {"detected_within": int(cens_det.sum()), "after_detection": int(cens.sum())}
     kinds, counts = np.unique(at.astype(str), return_counts=True)
     out["labels_after_detection"] = {str(a): int(b) for a, b in zip(kinds, counts)}
     out["named_template"] = fraction(int(np.sum(m["named_template"])), N)
-    out["unknown_declared"] = fraction(int(np.sum(at == "unknown")), N)
+    out["unknown_declared"] = fraction(int(np.sum(at == "unknown")), n_obs)
     out["unknown_ever"] = fraction(int(np.sum(m["unknown_ever"])), N)
+    true = truth.code(names)
     if true:
-        label = f"{parameter}{'+' if factor > 1 else '-'}"
-        out["correct_after_detection"] = fraction(int(np.sum(at == label)), N)
+        label = truth.label(names)
+        out["correct_after_detection"] = fraction(int(np.sum(at == label)), n_obs)
         out["correct_end"] = fraction(int(np.sum(np.asarray(result.fi)[:, -1] == true)), N)
         held = m["held_isolation_s"]
         out["held"] = fraction(int(np.sum(np.isfinite(held))), N)

@@ -428,7 +428,7 @@ def run_chunk(
     ri = np.asarray(run_index, dtype=np.int64)
     scen = [plan.scenarios[i] for i in si]
     seeds = [run_seed(seed, int(i)) for i in ri]
-    truths, metrics, results = diagnose_runs(
+    dg = diagnose_runs(
         [sc.config(plan.loop, plan.fault_time) for sc in scen],
         seeds,
         plan.variants,
@@ -441,12 +441,13 @@ def run_chunk(
         tail_s=plan.tail,
     )
     n, K = len(scen), plan.K
+    truths, results = dg.truths, dg.results
     kf = truths.fault_step
     W = int(round(plan.roc_window / plan.Ts))
     out: dict[str, Any] = {
         "seed": np.asarray(seeds, dtype=np.int64),
         "truth": {"true_label": truths.labels(plan.names), "true_delta": truths.delta},
-        "variants": metrics,
+        "variants": dg.metrics,
         "roc": {},
         "roc_limits": {},
     }
@@ -455,7 +456,7 @@ def run_chunk(
             if name not in out["roc"]:
                 out["roc"][name] = _scores(trace, plan.arm, kf, W, plan.fault_step)
                 out["roc_limits"][name] = r.statistic_limits.get(name)
-    del results
+    del results, dg
     # ---- score columns of each scheme (its own statistic's ROC scores)
     nan = (np.full(n, np.nan),) * 3
     for v in plan.variants:

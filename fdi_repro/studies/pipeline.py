@@ -33,6 +33,7 @@ __all__ = [
     "run_schemes",
     "scheme_metrics",
     "diagnose_runs",
+    "Diagnosed",
 ]
 
 
@@ -65,6 +66,17 @@ class Truth:
         """The correct label for a scheme whose templates are ``names``: ``"R+"``, ``"Kp-"``...,
         ``"none"`` (today the fault's own label also outside ``names``, e.g. ``"J+"``)."""
         return fault_label(self.parameter, self.sign)
+
+    @classmethod
+    def of_fault(cls, parameter: str | None, factor: float, fault_step: int, K: int) -> Truth:
+        """The truth of a run with ``parameter -> factor * parameter`` from sample
+        ``fault_step`` (``parameter=None``: no fault, the fault step is ``K``)."""
+        K = check_int(K, "K", minimum=1)
+        if parameter is None:
+            return cls(None, 0, 0.0, K)
+        factor = check_positive(factor, "factor")
+        fault_step = check_int(fault_step, "fault_step", minimum=0)
+        return cls(parameter, int(np.sign(factor - 1.0)), factor - 1.0, min(fault_step, K))
 
     def code(self, names: Sequence[str]) -> int:
         """``+-(j + 1)`` of the fault in ``names``; 0 without a fault or outside ``names``."""
@@ -249,6 +261,27 @@ def scheme_metrics(
     )
 
 
+@dataclass(frozen=True, eq=False)
+class Diagnosed:
+    """What :func:`diagnose_runs` returns.
+
+    Attributes
+    ----------
+    records : SimRecord
+        The simulated runs.
+    truths : Truths
+    metrics : dict
+        ``scheme name -> column -> (N,) array`` (:func:`scheme_metrics`).
+    results : dict
+        ``scheme name -> SchemeResult``.
+    """
+
+    records: SimRecord
+    truths: Truths
+    metrics: dict[str, dict[str, np.ndarray]]
+    results: dict[str, SchemeResult]
+
+
 def diagnose_runs(
     configs: Sequence[LoopConfig],
     seeds: Sequence[int],
@@ -261,7 +294,7 @@ def diagnose_runs(
     statistics: bool = False,
     horizons: Sequence[float] = (1.0, 30.0, 120.0),
     tail_s: float = 30.0,
-) -> tuple[Truths, dict[str, dict[str, np.ndarray]], dict[str, SchemeResult]]:
+) -> Diagnosed:
     """Simulate one run per ``(config, seed)`` and diagnose every run by every scheme.
 
     Parameters
@@ -283,11 +316,7 @@ def diagnose_runs(
 
     Returns
     -------
-    truths : Truths
-    metrics : dict
-        ``scheme name -> column -> (N,) array``.
-    results : dict
-        ``scheme name -> SchemeResult``.
+    Diagnosed
     """
     configs, seeds = list(configs), list(seeds)
     if len(configs) != len(seeds):
@@ -313,4 +342,4 @@ def diagnose_runs(
         )
         for s in schemes
     }
-    return truths, metrics, results
+    return Diagnosed(records, truths, metrics, results)

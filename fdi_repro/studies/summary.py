@@ -7,6 +7,14 @@ per hour with a run-level bootstrap interval.  The structure of ``summary.json``
 ``setup``, ``checks`` and ``roc``; the metric names (``detected_fraction``, ``correct_120s``,
 ``false_alarms -> nominal_runs -> per_hour``, ``fraction_runs``...) are stable, so scripts built
 on them keep working when intervals or new metrics are added beside them.
+
+Every scenario of every variant also has ``truth`` (the correct label), ``labels`` (the count of
+each label 120 s after the detection: the confusion row), ``detected_120s`` (detected within
+120 s of the fault), ``censored`` (per measure, the runs whose horizon falls past the end of the
+run), ``time_in_alarm`` (the fraction of the monitored time with the alarm on, per run) and
+``alarm_off_at_end``.  A fraction ``x`` comes with ``x_ci`` (Wilson), ``x_k`` and ``x_n``; a
+label read at a horizon past the end of the run is *censored* (issue 16): such runs are left
+out of ``x_n`` (counted in ``censored``), neither correct nor missed.
 """
 
 from __future__ import annotations
@@ -33,6 +41,9 @@ LABEL_KEYS = ("label_1s", "label_30s", "label_120s", "label_end", "label_majorit
 #: Common false-alarm probabilities at which the ROC's detection probability is read.
 PFA_POINTS = (0.01, 0.05, 0.1)
 
+#: Window after the fault of ``detected_120s`` [s].
+DETECTION_WINDOW_S = 120.0
+
 
 def _f(x: float) -> float | None:
     x = float(x)
@@ -40,10 +51,19 @@ def _f(x: float) -> float | None:
 
 
 def _frac(d: dict[str, Any], key: str, flags: ArrayLike) -> None:
-    """``d[key]`` the fraction of True among ``flags`` and ``d[key + "_ci"]`` its interval."""
+    """``d[key]`` the fraction of True among ``flags`` (NaN entries, the censored runs, left
+    out), ``d[key + "_ci"]`` its Wilson interval, ``d[key + "_k"]`` and ``d[key + "_n"]`` its
+    counts."""
     f = M.fraction_summary(flags)
     d[key] = f["value"]
     d[key + "_ci"] = f["ci"]
+    d[key + "_k"] = f["k"]
+    d[key + "_n"] = f["n"]
+
+
+def _uncensored(labels: np.ndarray, hit: np.ndarray) -> np.ndarray:
+    """``hit`` as 1/0 per run, NaN where the label is censored (not observed)."""
+    return np.where(labels == M.CENSORED, np.nan, hit.astype(float))
 
 
 def _pd_at(pfa: np.ndarray, pd: np.ndarray, target: float) -> float:
@@ -58,14 +78,7 @@ def _roc_summary(result: MonteCarloResult) -> dict[str, Any]:
     nominal = scen == "nominal"
     if not nominal.any():
         return {"note": "no 'nominal' scenario: no false-alarm reference, ROC skipped"}
-    paper = plan.limits.get("paper", plan.setup.nominal.limit)
-    ops = {
-        "T2": paper,
-        "Q": plan.q_limit,
-        "T2 or Q": 1.0,
-        "constant-forgetting T2": plan.constant.limit if plan.constant else None,
-        "signal-pca T2": plan.signal.limit if plan.signal else None,
-    }
+    ops = result.roc_limits
     fault_names = [s.name for s in plan.scenarios if s.is_fault]
     out: dict[str, Any] = {}
     for m, sc in result.roc.items():
@@ -136,8 +149,9 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
         "not yet",
         "none",
         "undetected",
+        M.CENSORED,
     ]
-    fault_labels = list(dict.fromkeys(s.label for s in plan.scenarios if s.is_fault))
+    fault_labels = list(dict.fromkeys(T["true_label"][T["true_label"] != "none"]))
     config = {
         "runs_per_scenario": result.n_runs,
         "seed": result.seed,
@@ -157,7 +171,7 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
     for var in plan.variants:
         v = var.name
         sel = T["variant"] == v
-        isolates = var.isolates
+        isolates = getattr(var, "isolates", True)
         vs: dict[str, Any] = {"description": var.description, "scenarios": {}, "confusion": {}}
         nom = sel & (T["scenario"] == "nominal")
         for key, mask in (("nominal_runs", nom), ("all_runs_before_fault", sel)):
@@ -173,28 +187,44 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
                 vs.setdefault("false_alarms", {})[key] = fa
         for s in plan.scenarios:
             m = sel & (T["scenario"] == s.name)
-            d: dict[str, Any] = {"n_runs": int(m.sum()), "label": s.label}
+            truth = str(T["true_label"][m][0]) if m.any() else s.label
+            d: dict[str, Any] = {"n_runs": int(m.sum()), "label": truth, "truth": truth}
             fa = M.false_alarm_rate(T["false_alarms"][m], T["monitored_nominal_s"][m])
             d["false_alarms_per_hour"] = fa["per_hour"]
             d["fraction_runs_with_false_alarm"] = fa["fraction_runs"]
             d["fraction_runs_with_false_alarm_ci"] = fa["fraction_runs_ci"]
+            at = T["label_120s"][m]
+            d["labels"] = {
+                lab: int(np.sum(at == lab)) for lab in dict.fromkeys([*iso_cols, *at.tolist()])
+            }
+            d["censored"] = {
+                f"label_{h:g}s": int(np.sum(T[f"label_{h:g}s"][m] == M.CENSORED))
+                for h in plan.horizons
+            }
+            d["time_in_alarm"] = M.quantile_summary(T["time_in_alarm"][m])
+            _frac(d, "alarm_off_at_end", ~T["alarm_at_end"][m].astype(bool))
             if s.is_fault:
                 delay = T["detection_delay_s"][m]
                 _frac(d, "detected_fraction", np.isfinite(delay))
                 _frac(d, "missed_fraction", M.missed_detections(delay))
                 d["detection_delay_s"] = M.quantile_summary(delay)
                 _frac(d, "detected_within_roc_window", delay <= plan.roc_window)
+                # detected within 120 s of the fault; censored if not, and the run ends sooner
+                within = delay <= DETECTION_WINDOW_S
+                cens = ~within & (T["observed_after_fault_s"][m] < DETECTION_WINDOW_S)
+                _frac(d, "detected_120s", np.where(cens, np.nan, within.astype(float)))
+                d["censored"]["detected_120s"] = int(cens.sum())
                 if isolates:
                     for key in LABEL_KEYS:
-                        _frac(d, f"correct_{key[6:]}", T[key][m] == s.label)
+                        _frac(d, f"correct_{key[6:]}", _uncensored(T[key][m], T[key][m] == truth))
                     det = np.isfinite(delay)
                     if det.any():
-                        _frac(d, "correct_end_given_detected", T["label_end"][m][det] == s.label)
+                        _frac(d, "correct_end_given_detected", T["label_end"][m][det] == truth)
                     else:
                         d["correct_end_given_detected"] = None
                     _frac(d, "named_template", T["named_template"][m])
-                    _frac(d, "declared_unknown_120s", T["label_120s"][m] == "unknown")
-                    if s.parameter in names:
+                    _frac(d, "declared_unknown_120s", _uncensored(at, at == "unknown"))
+                    if truth in iso_cols[: 2 * len(names)]:  # a fault of the templates
                         iso = T["isolation_delay_s"][m]
                         _frac(d, "ever_correct_fraction", np.isfinite(iso))
                         d["isolation_delay_s"] = M.quantile_summary(iso)
@@ -208,7 +238,9 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
                         d["isolation_after_detection_s"] = M.quantile_summary(
                             T["isolation_after_detection_s"][m]
                         )
-                        d["magnitude"] = M.magnitude_errors(T["magnitude"][m], s.delta)
+                        d["magnitude"] = M.magnitude_errors(
+                            T["magnitude"][m], float(T["true_delta"][m][0])
+                        )
                     d["final_isolation"] = {
                         lab: int(np.sum(T["label_end"][m] == lab)) for lab in iso_cols
                     }
