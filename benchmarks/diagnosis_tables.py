@@ -14,6 +14,10 @@ Usage::
     .venv/bin/python benchmarks/diagnosis_tables.py --runs 1000 --out diag-1000
     .venv/bin/python benchmarks/diagnosis_tables.py --runs 200 --variants paper structured \
         structured-nearest --out diag-screen
+
+Every scheme comes from the registry (``fdi_repro.schemes.registry``; ``--plugin MODULE`` adds
+the schemes a module registers), fitted by ``fdi_repro.studies.montecarlo.fit_models`` on the
+paper's training run, and runs alone on each chunk (its own on-line cost).
 """
 
 from __future__ import annotations
@@ -28,80 +32,60 @@ from pathlib import Path
 
 import numpy as np
 
-from fdi_repro.isolate.influence_matrix import InfluenceMatrix
-from fdi_repro.isolate.signatures import learn_family
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.schemes.mahalanobis import run_paper_mahalanobis
-from fdi_repro.schemes.paper.diagnosis import run_paper
-from fdi_repro.schemes.settled import run_paper_settled
-from fdi_repro.schemes.structured import (
-    StructuredConfig,
-    ablation_models,
-    fit_structured,
-    run_structured,
-)
+from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.schemes.paper.models import PaperModel
+from fdi_repro.schemes.registry import load_plugin, names, resolve
+from fdi_repro.schemes.structured import StructuredModel
 from fdi_repro.studies.evaluation import evaluate_scenario
-from fdi_repro.studies.experiments import DEFAULT_SEED, FAULT_TIME, setup
-from fdi_repro.studies.montecarlo import DEFAULT_SCENARIOS, run_seed
+from fdi_repro.studies.experiments import DEFAULT_SEED, FAULT_TIME
+from fdi_repro.studies.montecarlo import DEFAULT_SCENARIOS, fit_models, run_seed
 
-VARIANTS = {
-    "paper": "the paper's scheme (VFF-RLS, window PCA T2, minimum angle)",
-    "paper+settled-arming": "paper, armed per run when its estimator has settled",
-    "paper+mahalanobis": "paper detection, Mahalanobis GLR isolation of Delta theta(k) "
-    "(not yet / unknown states), central templates",
-    "paper+mahalanobis-secant": "as above with the secant (x1.5) templates",
-    "structured": "plant OE residual + controller parity, CUSUM, switched multi-size R "
-    "templates, goodness-of-fit unknown",
-    "structured-no-controller": "structured without the controller parity residual",
-    "structured-no-plant": "structured without the plant OE residual",
-    "structured-nearest": "structured, name the fitted template whatever the fit (no unknown)",
-    "structured-naive-start": "structured, switched template without the learned first step",
-    "structured-linear-template": "structured, one derivative at the nominal point instead of "
-    "the multi-size family",
-    "structured-no-wait": "structured, first decision one sample after the onset",
-    "structured-no-tolerance": "structured, goodness of fit without the model tolerance",
-}
+#: The schemes of the issue's tables (registry names): the paper's, its settled arming and
+#: Mahalanobis isolation, the structured scheme and its ablations.
+DEFAULT = (
+    "paper",
+    "settled-arming",
+    "mahalanobis",
+    "mahalanobis-secant",
+    "structured",
+    "structured-no-controller",
+    "structured-no-plant",
+    "structured-nearest",
+    "structured-naive-start",
+    "structured-linear-template",
+    "structured-no-wait",
+    "structured-no-tolerance",
+)
 TARGET_SCEN = ("R*0.5", "R*0.75", "R*1.25", "R*1.5", "Kp*0.5", "Kp*0.75", "Kp*1.25", "Kp*1.5")
 SMALL_SCEN = ("R*0.9", "R*1.1", "Kp*0.9", "Kp*1.1")
 UNKNOWN_SCEN = ("J*1.5", "sensor_gain*0.9")
 
 
 def build(variants, loop):
-    s = setup(loop)
-    sec = s.influence.secant["1.5"]
-    secant = InfluenceMatrix(sec.Omega, sec.names, s.nominal.theta_nom)
-    train = simulate(loop.nominal(), [s.diagnosis.training_seed])
-    needs = [v for v in variants if v.startswith("structured")]
-    models = {}
-    if needs:
-        fam = learn_family(loop, "R")
-        base = fit_structured(train, loop, StructuredConfig(), family=fam)
-        models = {"structured": base, **ablation_models(base)}
-    runners = {
-        "paper": lambda rec: run_paper(rec, s.nominal, s.imx, s.diagnosis),
-        "paper+settled-arming": lambda rec: run_paper_settled(rec, s.nominal, s.imx, s.diagnosis),
-        "paper+mahalanobis": lambda rec: run_paper_mahalanobis(rec, s.nominal, s.imx, s.diagnosis),
-        "paper+mahalanobis-secant": lambda rec: run_paper_mahalanobis(
-            rec, s.nominal, secant, s.diagnosis, scheme="paper+mahalanobis-secant"
-        ),
-    }
-    for v, m in models.items():
-        runners[v] = (lambda mm, vv: lambda rec: run_structured(rec, mm, scheme=vv))(m, v)
-    info = {"t2_limit": float(s.nominal.limit)}
-    if needs:
+    """The schemes (registry names) and their models, fitted on the paper's training run."""
+    schemes = resolve(variants, "--variants")
+    train = simulate(loop.nominal(), [DiagnosisConfig().training_seed])
+    models = fit_models(schemes, train, loop.nominal())
+    info = {}
+    paper = next((m for m in models.values() if isinstance(m, PaperModel)), None)
+    if paper is not None:
+        info["t2_limit"] = float(paper.nominal.limit)
+    st = next((m for m in models.values() if isinstance(m, StructuredModel)), None)
+    if st is not None:
         info.update(
-            oe_theta=models["structured"].oe.theta.tolist(),
-            oe_sigma=models["structured"].oe.sigma,
+            oe_theta=st.oe.theta.tolist(),
+            oe_sigma=st.oe.sigma,
             controller={
-                "Kp": models["structured"].controller.Kp,
-                "ki": models["structured"].controller.ki,
-                "sigma": models["structured"].controller.sigma,
+                "Kp": st.controller.Kp,
+                "ki": st.controller.ki,
+                "sigma": st.controller.sigma,
             },
-            family_validation=models["structured"].family.validation,
-            decision_delay_samples=models["structured"].decision_delay,
-            cusum_threshold=models["structured"].config.threshold,
+            family_validation=st.family.validation,
+            decision_delay_samples=st.decision_delay,
+            cusum_threshold=st.config.threshold,
         )
-    return {v: runners[v] for v in variants}, info
+    return schemes, models, info
 
 
 def _merge(a, b):
@@ -127,7 +111,8 @@ def run(
     loop=LoopConfig(),
     progress=True,
 ):
-    runners, info = build(variants, loop)
+    schemes, models, info = build(variants, loop)
+    variants = [v.name for v in schemes]
     Ts = loop.Ts
     kf = int(math.ceil(FAULT_TIME / Ts - 1e-9))
     arm = int(round(40.0 / Ts))
@@ -135,7 +120,8 @@ def run(
         "config": {
             "runs_per_scenario": n_runs,
             "seed": seed,
-            "variants": list(variants),
+            "variants": variants,
+            "descriptions": {v.name: v.description for v in schemes},
             "scenarios": [s.name for s in scenarios],
             "fault_time_s": FAULT_TIME,
             "arm_s": 40.0,
@@ -154,8 +140,8 @@ def run(
             t0 = time.perf_counter()
             rec = simulate(sc.config(loop), [run_seed(seed, i) for i in idx])
             out["sim_s"] += time.perf_counter() - t0
-            for v, f in runners.items():
-                acc[v] = _merge(acc[v], f(rec))
+            for v in schemes:  # each alone: its own on-line cost
+                acc[v.name] = _merge(acc[v.name], v.run(rec, models[v.name]))
             del rec
         for v in variants:
             res = acc[v]
@@ -415,7 +401,10 @@ def markdown(out):
     parts += [
         ablation_table(out),
         "",
-        "Variants: " + "; ".join(f"`{v}`: {VARIANTS[v]}" for v in out["config"]["variants"]),
+        "Variants: "
+        + "; ".join(
+            f"`{v}`: {out['config']['descriptions'][v]}" for v in out["config"]["variants"]
+        ),
     ]
     return "\n".join(parts)
 
@@ -435,12 +424,20 @@ def _clean(o):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--runs", type=int, default=200)
-    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument(
+        "--variants", nargs="+", default=list(DEFAULT), help="registry names (default: %(default)s)"
+    )
+    p.add_argument("--plugin", action="append", default=[], help="import a module of schemes")
     p.add_argument("--scenarios", nargs="+", default=None)
     p.add_argument("--seed", type=int, default=DEFAULT_SEED)
     p.add_argument("--chunk", type=int, default=250)
     p.add_argument("--out", default="diag-tables")
     a = p.parse_args(argv)
+    for m in a.plugin:
+        load_plugin(m)
+    unknown = [v for v in a.variants if v not in names()]
+    if unknown:
+        p.error(f"--variants: unknown {unknown}; choose from {names()}")
     scen = DEFAULT_SCENARIOS
     if a.scenarios:
         scen = tuple(s for s in DEFAULT_SCENARIOS if s.name in a.scenarios)
