@@ -118,6 +118,11 @@ def assert_montecarlo_matches(ref, s) -> None:
         if "mc_" + key not in ref:
             continue  # a column added since (correct_fraction)
         want = ref["mc_" + key][keep]
+        if key.startswith("label_"):
+            # issue 16: a detected run whose horizon falls past the end is "censored"; the
+            # reference engine scored it "undetected" (the only deliberate change)
+            was = (np.asarray(v) == "censored") & ref["mc_detected"][keep]
+            v = np.where(was, "undetected", np.asarray(v, dtype=object))
         if v.dtype == object or v.dtype.kind in "biu":
             assert_decisions_equal(np.asarray(v).astype(want.dtype), want, key)
         else:

@@ -78,9 +78,13 @@ def test_fault_scenario_measures():
     assert e["false_alarms"]["fraction_runs"]["k"] == 1
     assert e["detected_within"]["k"] == 3
     assert e["detection_delay_s"]["median"] == pytest.approx(5.0)
-    # label 30 s after detection: run 0 at 92 -> R+, run 1 at 100 -> beyond the record
-    assert e["labels_after_detection"] == {"R+": 1, "undetected": 2, "unknown": 1}
-    assert e["correct_after_detection"]["k"] == 1
+    # label 30 s after detection: run 0 at 92 -> R+, run 1 at 100 -> beyond the record:
+    # censored (not observed), left out of n; run 2 undetected; run 3 at 95 -> unknown
+    assert e["labels_after_detection"] == {"R+": 1, "censored": 1, "undetected": 1, "unknown": 1}
+    assert (e["correct_after_detection"]["k"], e["correct_after_detection"]["n"]) == (1, 3)
+    assert (e["unknown_declared"]["k"], e["unknown_declared"]["n"]) == (1, 3)
+    assert e["censored"] == {"detected_within": 0, "after_detection": 1}
+    assert e["detected_within"]["n"] == 4
     assert e["held"]["k"] == 2
     # held from 66 (6 s after the fault) and 80 (20 s); the others never: median of
     # [6, 20, inf, inf] = inf
@@ -88,6 +92,21 @@ def test_fault_scenario_measures():
     assert np.isinf(e["median_time_to_held_isolation_s"])
     assert e["named_template"]["k"] == 3
     assert e["unknown_ever"]["k"] == 1
+
+
+def test_detection_window_past_the_end_is_censored():
+    """A fault 20 s before the end and a 30 s window: a run detected in time counts, one not
+    (yet) detected is censored, not missed; with a window that fits it is missed."""
+    res = _result([[85], []], [[(86, 1)], []])
+    e = evaluate_scenario(res, "R", 1.5, 80, ARM, horizon_s=30.0)
+    assert (e["detected_within"]["k"], e["detected_within"]["n"]) == (1, 1)
+    assert e["censored"] == {"detected_within": 1, "after_detection": 1}
+    # run 1, never detected, is a miss (observed); run 0 is censored
+    assert (e["correct_after_detection"]["k"], e["correct_after_detection"]["n"]) == (0, 1)
+    e = evaluate_scenario(res, "R", 1.5, 80, ARM, horizon_s=10.0)
+    assert (e["detected_within"]["k"], e["detected_within"]["n"]) == (1, 2)
+    assert e["censored"] == {"detected_within": 0, "after_detection": 0}
+    assert e["labels_after_detection"] == {"R+": 1, "undetected": 1}
 
 
 def test_nominal_scenario_measures():

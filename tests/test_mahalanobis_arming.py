@@ -1,5 +1,6 @@
 """Tests for fdi_repro.isolate.mahalanobis and fdi_repro.schemes.mahalanobis (GLR isolation with
-the nominal covariance) and fdi_repro.schemes.settled (arming when the estimator has settled)."""
+the nominal covariance) and fdi_repro.schemes.settled (arming when the estimator has settled,
+the registry's settled-arming scheme)."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ from scipy import optimize, stats
 from fdi_repro.isolate.influence_matrix import UNKNOWN
 from fdi_repro.isolate.mahalanobis import GaussianTemplates, mahalanobis_glr, mahalanobis_isolation
 from fdi_repro.loop.simulation import LoopConfig, simulate
-from fdi_repro.schemes.settled import run_paper_settled, settled_arm
-from fdi_repro.studies.experiments import setup
+from fdi_repro.schemes.registry import get
+from fdi_repro.schemes.settled import settled_arm
 
 OMEGA = np.array([[1.0, 0.2], [0.5, -1.0], [0.0, 0.3]])
 
@@ -93,9 +94,11 @@ def test_settled_arm():
 
 
 def test_settled_arming_removes_the_start_up_alarms():
-    s = setup()
+    loop = LoopConfig()
+    scheme = get("settled-arming")
+    model = scheme.fit(simulate(loop, [20051]), loop)
     rec = simulate(LoopConfig(duration=300.0), list(range(100, 112)))
-    res = run_paper_settled(rec, s.nominal, s.imx, s.diagnosis)
+    res = scheme.run(rec, model)
     first = np.where(res.onset.any(axis=1), np.argmax(res.onset, axis=1), -1)
     assert np.all((first < 0) | (first * rec.Ts >= 40.0 + 14 / 3))
     assert res.fi.shape == rec.y.shape

@@ -77,6 +77,30 @@ def test_values_at_offsets_and_labels():
         M.code_labels([3], ("R", "Kp"))
 
 
+def test_a_horizon_past_the_end_is_censored_not_undetected():
+    """Issue 16: runs detected so late that the label's horizon falls past the end of the run
+    are "censored" (with and without isolation); a run never detected stays "undetected"."""
+    K, kf = 20, 5
+    onset = np.zeros((3, K), bool)
+    onset[0, 6] = True  # 1 s after the fault: every horizon inside
+    onset[1, 16] = True  # the 5 s horizon falls at 21 > K - 1
+    fd = onset.copy()
+    fd[0, 6:] = fd[1, 16:] = True
+    fi = np.zeros((3, K), np.int64)
+    fi[0, 7:] = 1
+    fi[1, 17:] = 1
+    common = (onset, fd, kf, 0, 1.0, ("R", "Kp"), 1, 0.5)
+    m = M.run_metrics(*common, fi=fi, horizons=(1.0, 5.0), magnitude_tail=np.ones((3, 1)))
+    assert m["label_1s"].tolist() == ["R+", "R+", "undetected"]
+    assert m["label_5s"].tolist() == ["R+", M.CENSORED, "undetected"]
+    assert m["label_end"].tolist() == ["R+", "R+", "undetected"]
+    d = M.run_metrics(*common, horizons=(1.0, 5.0))  # detection only
+    assert d["label_5s"].tolist() == ["none", M.CENSORED, "undetected"]
+    np.testing.assert_array_equal(m["observed_after_fault_s"], [15.0, 15.0, 15.0])
+    np.testing.assert_allclose(m["time_in_alarm"], [14 / 20, 4 / 20, 0.0])
+    assert m["alarm_at_end"].tolist() == [True, True, False]
+
+
 def test_confusion_matrix_counts():
     t = ["R+", "R+", "R+", "Kp-", "Kp-", "J+"]
     p = ["R+", "R+", "Kp-", "Kp-", "none", "R+"]

@@ -1,6 +1,7 @@
 """Tests of the Monte Carlo evaluation (fdi_repro.studies.montecarlo and summary,
-fdi_repro.figures.montecarlo, fdi_repro.schemes.variants and signalpca, fdi_repro.loop.scenarios)
-on a tiny Monte Carlo (4 runs x 2 scenarios, full 1200 s)."""
+fdi_repro.figures.montecarlo, the paper's family of schemes fdi_repro.schemes.paper.scheme,
+fdi_repro.schemes.signalpca, fdi_repro.loop.scenarios) on a tiny Monte Carlo (4 runs x 2
+scenarios, full 1200 s)."""
 
 import csv
 import json
@@ -16,10 +17,11 @@ from fdi_repro.detect.window import window_centroids
 from fdi_repro.figures.montecarlo import write_outputs
 from fdi_repro.loop.scenarios import DEFAULT_SCENARIOS, parse_scenario, run_seed
 from fdi_repro.loop.simulation import simulate
+from fdi_repro.schemes import registry
 from fdi_repro.schemes.paper.nominal import NominalModel
 from fdi_repro.schemes.paper.online import online_arx
+from fdi_repro.schemes.paper.scheme import PaperScheme
 from fdi_repro.schemes.signalpca import lagged_signals
-from fdi_repro.schemes.variants import VARIANTS, Variant, check_variants
 from fdi_repro.studies import metrics as M
 from fdi_repro.studies import montecarlo as mc
 from fdi_repro.studies.experiments import experiment_config, run_experiments, summarize
@@ -219,6 +221,39 @@ def test_summary_contents_and_intervals(result):
     assert t2["pd_at_pfa"]["0.1"] >= np.mean(pos > min(ok)) - 1e-12 if ok else True
     assert "constant-forgetting" in s["variants"]
     assert "correct_120s" not in s["variants"]["signal-pca"]["scenarios"]["R*1.5"]
+    # the keys of issue 16 / 17: truth, the confusion row, censoring, alarm time
+    for v, dv in s["variants"].items():
+        for nm, d in dv["scenarios"].items():
+            sel = result.rows(v, nm)
+            assert d["truth"] == ("none" if nm == "nominal" else "R+")
+            assert sum(d["labels"].values()) == N
+            assert d["labels"]["censored"] == d["censored"]["label_120s"]
+            off = ~T["alarm_at_end"][sel]
+            assert (d["alarm_off_at_end_k"], d["alarm_off_at_end_n"]) == (off.sum(), N)
+            assert d["alarm_off_at_end_ci"] == list(M.wilson_interval(int(off.sum()), N))
+            assert d["time_in_alarm"]["mean"] == pytest.approx(T["time_in_alarm"][sel].mean())
+    assert r15["detected_120s_k"] == int(np.sum(T["detection_delay_s"][sel] <= 120.0))
+    assert r15["detected_120s_n"] == N and r15["censored"]["detected_120s"] == 0
+    assert r15["labels"]["R+"] == k120 and r15["correct_120s_k"] == k120
+
+
+def test_summary_leaves_censored_runs_out_of_the_fractions(result):
+    """Runs whose label 120 s after the detection is "censored" (the run ended sooner) are
+    neither correct nor wrong: n excludes them and they are counted beside."""
+    T = {k: v.copy() for k, v in result.table.items()}
+    sel = np.where((T["variant"] == "paper") & (T["scenario"] == "R*1.5"))[0]
+    T["label_120s"][sel[:2]] = "censored"
+    T["label_120s"][sel[2:]] = "R+"
+    censored = replace(result, table=T)
+    d = summarize_table(censored)["variants"]["paper"]["scenarios"]["R*1.5"]
+    assert d["censored"]["label_120s"] == 2 and d["labels"]["censored"] == 2
+    assert (d["correct_120s_k"], d["correct_120s_n"]) == (N - 2, N - 2)
+    assert d["correct_120s"] == 1.0 and d["correct_120s_ci"] == list(M.wilson_interval(2, 2))
+    assert d["declared_unknown_120s_n"] == N - 2
+    # without the censoring the same runs would count as wrong: a different fraction
+    T["label_120s"][sel[:2]] = "undetected"
+    d2 = summarize_table(replace(result, table=T))["variants"]["paper"]["scenarios"]["R*1.5"]
+    assert (d2["correct_120s_k"], d2["correct_120s_n"]) == (N - 2, N)
 
 
 def test_q_limit():
@@ -233,23 +268,59 @@ def test_q_limit():
         q_limit_jackson_mudholkar(lam, 5, 0.01)
 
 
-def test_variant_registry_and_custom_variants(plan):
-    assert [v.name for v in check_variants(["t2+q", "paper"])] == ["paper", "t2+q"]
-    with pytest.raises(ValueError, match=r"^variants: unknown variant 'best'; choose from"):
-        check_variants(["best"])
+def test_schemes_resolve_and_a_custom_variant_runs(plan):
+    assert [v.name for v in registry.resolve(["t2+q", "paper"])] == ["paper", "t2+q"]
+    with pytest.raises(ValueError, match=r"^variants: unknown scheme 'best'; choose from"):
+        registry.resolve(["best"])
     with pytest.raises(ValueError, match=r"^threshold must be one of"):
-        Variant("x", "y", threshold="bogus")
-    with pytest.raises(ValueError, match=r"^influence: the signals estimator has no influence"):
-        Variant("x", "y", estimator="signals")
-    assert VARIANTS["no-feedback"].loop_key == ("open",)
+        PaperScheme(threshold="bogus")
+    with pytest.raises(ValueError, match=r"^influence must be one of"):
+        PaperScheme(influence="bogus")
+    assert registry.get("no-feedback").feedback is False
     # a new variant, unknown to the registry, runs through the same runner
-    eq7 = Variant(
-        "eq7-secant", "eq. (7) limit, secant vectors", threshold="eq7", influence="secant"
+    eq7 = PaperScheme(
+        name="eq7-secant",
+        description="eq. (7) limit, secant vectors",
+        threshold="eq7",
+        influence="secant",
     )
     p2 = mc.build_plan(["nominal", "R*1.5"], ["paper", eq7], s=plan.setup, roc=False)
     r2 = mc.run_montecarlo(2, plan=p2, seed=SEED)
     assert list(dict.fromkeys(r2.table["variant"])) == ["paper", "eq7-secant"]
     assert p2.limits["eq7-secant"] != p2.limits["paper"]
+
+
+def test_a_family_runs_once_per_chunk_with_one_loop(plan, monkeypatch):
+    """The paper's family shares its work: one run_many per chunk, one compiled loop for every
+    fixed-arming detector (feedback or not) and the ROC's open row, a second for the settled
+    arming; the isolation once per row, rule and matrix."""
+    import fdi_repro.schemes.paper.scheme as ps
+
+    calls = {"run_many": 0, "online_arx": 0, "isolation_signals": 0}
+
+    def counted(name, f):
+        def g(*a, **k):
+            calls[name] += 1
+            return f(*a, **k)
+
+        return g
+
+    monkeypatch.setattr(ps, "online_arx", counted("online_arx", ps.online_arx))
+    monkeypatch.setattr(ps, "isolation_signals", counted("isolation_signals", ps.isolation_signals))
+    monkeypatch.setattr(ps.PaperFamily, "run_many", counted("run_many", ps.PaperFamily.run_many))
+    again = PaperScheme(name="paper-again", description="the paper's scheme under another name")
+    names = ["paper", "projection", "secant", "limit-chi2", "no-feedback", "t2+q", again]
+    p = mc.build_plan(["R*1.5"], names, s=plan.setup)
+    r = mc.run_montecarlo(2, plan=p, seed=SEED, chunk_size=2)
+    # one loop: the rows of paper (shared by projection, secant, paper-again), limit-chi2,
+    # t2+q, and the open row (no-feedback, the ROC); six isolations (paper-again's is paper's)
+    assert calls == {"run_many": 1, "online_arx": 1, "isolation_signals": 6}
+    for k in ("label_120s", "magnitude", "angle_R"):
+        assert list(r.column(k, "paper-again")) == list(r.column(k, "paper")), k
+    calls.update(run_many=0, online_arx=0, isolation_signals=0)
+    p = mc.build_plan(["R*1.5"], ["paper", "settled-arming"], s=plan.setup, roc=False)
+    mc.run_montecarlo(2, plan=p, seed=SEED, chunk_size=2)
+    assert calls == {"run_many": 1, "online_arx": 2, "isolation_signals": 2}
 
 
 def test_outputs_and_cli(result, tmp_path, capsys):
@@ -369,20 +440,12 @@ def test_run_montecarlo_bad_arguments(plan):
 
 def test_structured_and_settled_arming_variants_equal_their_direct_runs(seeds):
     """The Monte Carlo's structured and settled-arming rows are those of the schemes run
-    directly (fdi_repro.schemes.structured.run_structured,
-    fdi_repro.schemes.settled.run_paper_settled)."""
-    from fdi_repro.schemes.settled import run_paper_settled
-    from fdi_repro.schemes.structured import run_structured
-
+    directly on whole records (their ``run`` with the plan's models)."""
     plan = mc.build_plan(["nominal", "R*1.5", "J*1.5"], ["structured", "settled-arming"], roc=False)
     r = mc.run_montecarlo(N, plan=plan, seed=SEED)
     rec = simulate([sc.config(plan.loop) for sc in plan.scenarios for _ in range(N)], seeds * 3)
-    direct = {
-        "structured": run_structured(rec, plan.structured),
-        "settled-arming": run_paper_settled(
-            rec, plan.setup.nominal, plan.setup.imx, plan.setup.diagnosis
-        ),
-    }
+    direct = {v.name: v.run(rec, plan.models[v.name]) for v in plan.variants}
+    assert direct["settled-arming"].fi_from == 0
     K = rec.y.shape[1]
     kf = np.array([K] * N + [plan.fault_step] * 2 * N)
     for v, res in direct.items():

@@ -94,7 +94,7 @@ class Registry:
         self._factories[name] = factory
         return factory
 
-    def get(self, name: str, **params: Any) -> Scheme:
+    def get(self, name: str, /, **params: Any) -> Scheme:
         """The scheme ``name`` configured with ``params`` (its factory's keyword arguments).
 
         Raises
@@ -174,7 +174,7 @@ def register(factory: Factory, name: str | None = None) -> Factory:
     return SCHEMES.register(factory, name)
 
 
-def get(name: str, **params: Any) -> Scheme:
+def get(name: str, /, **params: Any) -> Scheme:
     """:meth:`Registry.get` of the default registry :data:`SCHEMES`."""
     return SCHEMES.get(name, **params)
 

@@ -32,7 +32,7 @@ from ..loop.simulation import LoopConfig, simulate
 from ..schemes.paper.config import DiagnosisConfig
 from ..schemes.paper.diagnosis import DiagnosisResult, diagnose
 from ..schemes.paper.nominal import NominalModel, train_nominal
-from .metrics import run_metrics
+from .pipeline import Truths, run_truth, scheme_metrics
 
 __all__ = [
     "FAULT_TIME",
@@ -195,37 +195,20 @@ def summaries_from_metrics(metrics: dict, names: Sequence[str]) -> list[RunSumma
 def summarize(result: DiagnosisResult, run: int = 0, tail: float = 30.0) -> RunSummary:
     """Summarise run ``run`` of a diagnosis result (see :class:`RunSummary`).
 
-    The numbers are those of :func:`fdi_repro.studies.metrics.run_metrics`, the definitions the
-    Monte Carlo uses too (:func:`summaries_from_metrics`).
+    The numbers are those of :func:`fdi_repro.studies.pipeline.scheme_metrics` with the run's
+    :class:`~fdi_repro.studies.pipeline.Truth`, the definitions the Monte Carlo uses too
+    (:func:`summaries_from_metrics`).
     """
     rec = result.record
-    cfg = rec.configs[run]
-    Ts = rec.Ts
     K = rec.y.shape[1]
-    names = result.imx.names
-    ntail = max(1, int(round(tail / Ts)))
-    if cfg.faults:
-        fault = min(cfg.faults, key=cfg.fault_step)
-        kf = min(cfg.fault_step(fault), K)
-        true = (names.index(fault.parameter) + 1) * fault.sign if fault.parameter in names else 0
-        delta = fault.factor - 1.0
-    else:
-        kf, true, delta = K, 0, 0.0
-    sl = slice(run, run + 1)
-    m = run_metrics(
-        result.onset[sl],
-        result.fd[sl],
-        kf,
-        result.config.arm_step(Ts),
-        Ts,
-        names,
-        true,
-        delta,
-        fi=result.fi[sl],
-        fm_tail=result.fm[sl, -ntail:],
-        an_tail=result.an[sl, -ntail:],
+    truths = Truths((run_truth(rec.configs[run], K),))
+    m = scheme_metrics(
+        result.scheme_result(slice(run, run + 1)),
+        truths,
+        result.config.arm_step(rec.Ts),
+        tail_s=tail,
     )
-    return summaries_from_metrics(m, names)[0]
+    return summaries_from_metrics(m, result.imx.names)[0]
 
 
 #: Readings of "the nominal ARX parameters, theta_nom, have been estimated in the nominal region"

@@ -27,6 +27,7 @@ from ..schemes.paper.nominal import NominalModel, train_nominal
 from ..schemes.paper.online import isolation_signals, online_arx
 from .experiments import experiment_config, nominal_model, summaries_from_metrics
 from .metrics import run_metrics
+from .pipeline import Truths
 from .readings import (
     CLAIM_IDS,
     EXPERIMENT_FACTORS,
@@ -236,7 +237,8 @@ class Runner:
         Ts = rec.Ts
         N, K = fd.shape
         n = len(self.seeds)
-        kf = rec.configs[0].fault_step(rec.configs[0].faults[0])
+        truths = Truths.of_records(rec)  # row j of theta is run j of rec
+        kf = int(truths.fault_step.min())
         ntail = int(round(30.0 / Ts))
         k0 = max(0, kf - cfg.window + 1)
         names = self.parameters
@@ -268,17 +270,15 @@ class Runner:
                 fi[sel] = c[:, k0 - start :]
                 an[sel] = a
                 fm[sel] = f
-        codes = np.where(is_f1a, 1, -1) * (names.index("R") + 1)
-        delta = np.where(is_f1a, 0.5, -0.5)
         m = run_metrics(
             onset,
             fd,
-            kf,
+            truths.fault_step,
             cfg.arm_step(Ts),
             Ts,
             names,
-            codes,
-            delta,
+            truths.codes(names),
+            truths.delta,
             fi=fi,
             fi_from=k0,
             fm_tail=fm,

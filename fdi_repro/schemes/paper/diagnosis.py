@@ -76,6 +76,27 @@ class DiagnosisResult:
     def n_runs(self) -> int:
         return self.theta.shape[0]
 
+    def scheme_result(self, runs: slice | None = None, scheme: str = "paper") -> SchemeResult:
+        """The runs ``runs`` (default all) as a :class:`~fdi_repro.schemes.base.SchemeResult`:
+        ``fi``, its eq. (12) ``magnitude``, and every template's ``fm`` and ``an``."""
+        sl = slice(None) if runs is None else runs
+        fi = np.asarray(self.fi[sl], dtype=np.int64)
+        fm = self.fm[sl]
+        col = np.clip(np.abs(fi) - 1, 0, self.imx.p - 1)
+        mag = np.where(fi != 0, np.take_along_axis(fm, col[..., None], -1)[..., 0], np.nan)
+        return SchemeResult(
+            fd=self.fd[sl],
+            onset=self.onset[sl],
+            fi=fi,
+            magnitude=mag,
+            names=tuple(self.imx.names),
+            Ts=self.record.Ts,
+            cost_s=0.0,
+            scheme=scheme,
+            fm=fm,
+            an=self.an[sl],
+        )
+
 
 def diagnose(
     record: SimRecord,
