@@ -66,15 +66,20 @@ chapters:
               - file: book/api/schemes/paper/config
               - file: book/api/schemes/paper/nominal
               - file: book/api/schemes/paper/online
+              - file: book/api/schemes/paper/models
+              - file: book/api/schemes/paper/scheme
               - file: book/api/schemes/paper/diagnosis
           - file: book/api/schemes/settled
           - file: book/api/schemes/mahalanobis
           - file: book/api/schemes/signalpca
           - file: book/api/schemes/structured
+          - file: book/api/schemes/structuredscheme
           - file: book/api/schemes/variants
+          - file: book/api/schemes/registry
       - file: book/api/studies
         sections:
           - file: book/api/studies/metrics
+          - file: book/api/studies/pipeline
           - file: book/api/studies/evaluation
           - file: book/api/studies/experiments
           - file: book/api/studies/results

@@ -5,13 +5,15 @@ Modules:
 
 * :mod:`~fdi_repro.studies.metrics`: the performance metrics of a scheme over many runs, with
   their intervals;
+* :mod:`~fdi_repro.studies.pipeline`: the one composition of a study (simulate -> schemes ->
+  per-run metrics) and the truth of a run;
 * :mod:`~fdi_repro.studies.evaluation`: the target measures of a scheme from its
   :class:`~fdi_repro.schemes.base.SchemeResult`;
 * :mod:`~fdi_repro.studies.experiments`: the paper's experiments (III.C, IV), the set-up they
   share, and per-run summaries;
 * :mod:`~fdi_repro.studies.results`: the reproduction as data, our numbers beside the paper's;
-* :mod:`~fdi_repro.studies.montecarlo`: the Monte Carlo evaluation (scenarios x variants on the
-  same records);
+* :mod:`~fdi_repro.studies.montecarlo`: the Monte Carlo evaluation (scenarios x schemes of the
+  registry on the same records);
 * :mod:`~fdi_repro.studies.summary`: the Monte Carlo's summaries, with their uncertainty, and
   its files;
 * :mod:`~fdi_repro.studies.readings`, :mod:`~fdi_repro.studies.readingrunner`,
