@@ -24,16 +24,17 @@ share their off-line and on-line work), ``statistic`` (the name of the open-loop
   isolated" (alarm on, decision pending), and
   :data:`~fdi_repro.isolate.influence_matrix.UNKNOWN` for "a fault, but none of the templates
   explains it";
-* ``magnitude`` (N, K - fi_from) float — estimated ``Delta gamma`` of the isolated parameter
-  (NaN where nothing is isolated);
-* ``fm``, ``an`` (N, K - fi_from, p), optional — eq. (12) magnitudes and direct angles [deg] of
-  every template (the paper's isolation; a Monte Carlo reads them in the final tail);
+* ``magnitude`` (N, T) float — estimated ``Delta gamma`` of the isolated parameter over the
+  final ``T <= K - fi_from`` samples (NaN where nothing is isolated);
+* ``fm``, ``an`` (N, T, p), optional — eq. (12) magnitudes and direct angles [deg] of every
+  template over the same samples (the paper's isolation);
 * ``statistics`` — optional open-loop statistic traces (N, K) by name, for the ROC, and
   ``statistic_limits``, the operating limit on each;
 * ``cost_s`` — wall-clock seconds of the on-line part (the simulation excluded).
 
 A batched run may skip the isolation before ``fi_from`` (a Monte Carlo needs it from the fault
-on); ``run`` gives ``fi_from = 0``.
+on) and keep the magnitudes and angles of the final tail only (a Monte Carlo averages them
+there); ``run`` gives the whole record (``fi_from = 0``, ``T = K``).
 """
 
 from __future__ import annotations
@@ -59,7 +60,8 @@ class SchemeResult:
     fd, onset : ndarray of bool, shape (N, K)
     fi : ndarray of int64, shape (N, K - fi_from)
         Isolation codes (see the module docstring).
-    magnitude : ndarray of float, shape (N, K - fi_from)
+    magnitude : ndarray of float, shape (N, T)
+        Over the final ``T`` samples, ``1 <= T <= K - fi_from``.
     names : tuple of str
         Template parameters of the codes ``+-(j + 1)``.
     Ts : float
@@ -69,9 +71,10 @@ class SchemeResult:
     scheme : str
         Name of the scheme (for tables).
     fi_from : int
-        First sample of ``fi``, ``magnitude``, ``fm`` and ``an``.
-    fm, an : ndarray, shape (N, K - fi_from, p), optional
-        Eq. (12) magnitudes and direct angles [deg] of every template (influence-matrix schemes).
+        First sample of ``fi``.
+    fm, an : ndarray, shape (N, T, p), optional
+        Eq. (12) magnitudes and direct angles [deg] of every template over the samples of
+        ``magnitude`` (influence-matrix schemes).
     statistics : mapping of str to ndarray, shape (N, K)
         Open-loop detection statistics by ROC name (e.g. ``"T2"``), for first-crossing ROCs.
     statistic_limits : mapping of str to float
@@ -109,13 +112,17 @@ class SchemeResult:
         ):
             raise ValueError(f"fi_from must be an int in [0, {K}), got {self.fi_from!r}")
         part = (N, K - int(self.fi_from))
-        for name in ("fi", "magnitude"):
-            a = np.asarray(getattr(self, name))
-            if a.shape != part:
-                raise ValueError(
-                    f"{name} must have shape {part} (fi_from = {self.fi_from}), got {a.shape}"
-                )
         fi = np.asarray(self.fi)
+        if fi.shape != part:
+            raise ValueError(
+                f"fi must have shape {part} (fi_from = {self.fi_from}), got {fi.shape}"
+            )
+        mshape = np.shape(self.magnitude)
+        if len(mshape) != 2 or mshape[0] != N or not 1 <= mshape[1] <= part[1]:
+            raise ValueError(
+                f"magnitude must have shape (N, T) = ({N}, T) with 1 <= T <= {part[1]}, "
+                f"got {mshape}"
+            )
         if not np.issubdtype(fi.dtype, np.integer):
             raise ValueError(f"fi must hold integer codes, got {fi.dtype}")
         p = len(self.names)
@@ -124,8 +131,8 @@ class SchemeResult:
             raise ValueError(f"fi: codes must be in [-{p}, {p}] or UNKNOWN = {UNKNOWN}")
         for name in ("fm", "an"):
             a = getattr(self, name)
-            if a is not None and np.shape(a) != part + (p,):
-                raise ValueError(f"{name} must have shape {part + (p,)}, got {np.shape(a)}")
+            if a is not None and np.shape(a) != mshape + (p,):
+                raise ValueError(f"{name} must have shape {mshape + (p,)}, got {np.shape(a)}")
         if (self.fm is None) != (self.an is None):
             raise ValueError("fm and an must be given together")
         if not isinstance(self.statistics, Mapping):
@@ -186,11 +193,13 @@ class Family(Hashable, Protocol):
         *,
         keep_from: int = 0,
         statistics: bool = False,
+        tail_from: int | None = None,
     ) -> list[SchemeResult]:
         """One result per ``(scheme, model)`` of ``members``, in order.
 
-        ``keep_from``: the first sample whose isolation is needed (results have ``fi_from =
-        keep_from`` and equal a whole-record run from there on); ``statistics``: also return
-        the open-loop statistics a ROC needs, when they cost extra work.
+        ``keep_from``: the first sample whose isolation is needed (results have ``fi_from <=
+        keep_from`` and equal a whole-record run from there on); ``tail_from``: the first
+        sample whose magnitudes and angles are needed (default ``keep_from``); ``statistics``:
+        also return the open-loop statistics a ROC needs, when they cost extra work.
         """
         ...

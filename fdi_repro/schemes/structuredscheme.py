@@ -54,6 +54,7 @@ class StructuredFamily:
         *,
         keep_from: int = 0,
         statistics: bool = False,
+        tail_from: int | None = None,
     ) -> list[SchemeResult]:
         """:func:`~fdi_repro.schemes.structured.run_structured` of every member over the whole
         records (``fi_from = 0``; the scheme has no open-loop ROC statistic)."""

@@ -155,6 +155,7 @@ def run_schemes(
     *,
     keep_from: int = 0,
     statistics: bool = False,
+    tail_from: int | None = None,
 ) -> dict[str, SchemeResult]:
     """Every scheme's result on ``records``, by name; members of a family run together.
 
@@ -168,6 +169,8 @@ def run_schemes(
         First sample whose isolation is needed (a family may skip the samples before it).
     statistics : bool
         Ask the families for the open-loop statistics of a ROC.
+    tail_from : int, optional
+        First sample whose magnitudes and angles are needed (default ``keep_from``).
     """
     groups: dict[Any, list[Scheme]] = {}
     for s in schemes:
@@ -185,16 +188,20 @@ def run_schemes(
                 [(s, models[s.name]) for s in members],
                 keep_from=keep_from,
                 statistics=statistics,
+                tail_from=tail_from,
             )
+        K = records.y.shape[1]
+        need = K - (keep_from if tail_from is None else tail_from)
         for s, r in zip(members, results):
             if not isinstance(r, SchemeResult):
                 raise ValueError(
                     f"scheme {s.name!r} returned a {type(r).__name__}, not a SchemeResult"
                 )
-            if r.shape != records.y.shape or r.fi_from > keep_from:
+            if r.shape != records.y.shape or r.fi_from > keep_from or r.magnitude.shape[1] < need:
                 raise ValueError(
-                    f"scheme {s.name!r}: a result of shape {r.shape} from sample {r.fi_from}, "
-                    f"expected {records.y.shape} from sample <= {keep_from}"
+                    f"scheme {s.name!r}: a result of shape {r.shape} from sample {r.fi_from} "
+                    f"(magnitudes of the last {r.magnitude.shape[1]}), expected "
+                    f"{records.y.shape} from sample <= {keep_from} (the last {need})"
                 )
             out[s.name] = r
     return {s.name: out[s.name] for s in schemes}
@@ -327,9 +334,17 @@ def diagnose_runs(
     truths = Truths.of_records(records, scenarios)
     K = records.y.shape[1]
     if keep_from is None:
-        ntail = max(1, int(round(tail_s / records.Ts)))
+        ntail = max(1, int(round(check_positive(tail_s, "tail_s") / records.Ts)))
         keep_from = min(int(truths.fault_step.min()), K - ntail)
-    results = run_schemes(records, schemes, models, keep_from=keep_from, statistics=statistics)
+    ntail = max(1, int(round(check_positive(tail_s, "tail_s") / records.Ts)))
+    results = run_schemes(
+        records,
+        schemes,
+        models,
+        keep_from=keep_from,
+        statistics=statistics,
+        tail_from=max(keep_from, K - ntail),
+    )
     metrics = {
         s.name: scheme_metrics(
             results[s.name],

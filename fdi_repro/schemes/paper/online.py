@@ -21,7 +21,7 @@ from ...isolate.influence_matrix import (
     InfluenceMatrix,
     direct_angles,
     fault_magnitudes,
-    isolate_by_projection,
+    isolation_codes,
 )
 from ...loop.simulation import SimRecord
 from .config import DiagnosisConfig, _ScheduleArgs
@@ -263,9 +263,10 @@ def isolation_signals(
         Nominal model (scales and loadings of the ``"scaled"``/``"scores"`` spaces).
     cfg : DiagnosisConfig
         ``isolation`` (the minimum angle, compiled along the record with the deviation of
-        ``deviation``; or the largest projection of eq. (14),
-        :func:`fdi_repro.isolate.influence_matrix.isolate_by_projection`, on ``Delta
-        theta(k)``), ``isolation_space``, ``deviation``, ``isolate``, ``window``.
+        ``deviation``; or the largest projection of eq. (14) on ``Delta theta(k)``,
+        :func:`fdi_repro.isolate.influence_matrix.isolation_codes` with unit vectors, the
+        decision of :func:`~fdi_repro.isolate.influence_matrix.isolate_by_projection` without
+        its angles), ``isolation_space``, ``deviation``, ``isolate``, ``window``.
     record_from : int
         First sample whose angles and magnitudes are returned (a Monte Carlo needs the final
         tail only; the decisions are made at every sample either way).
@@ -312,7 +313,9 @@ def isolation_signals(
         if cfg.isolation_space != "theta":
             D = D @ T.T
         space = InfluenceMatrix(W, imx.names)
-        fi = isolate_by_projection(D, space, active=active).fi()
+        # argmax_j |Omega_hat_j^T Delta theta| without the trigonometry (the angles are
+        # computed where they are returned)
+        fi = isolation_codes(D, space, active=active, normalize=True)
         tail = D[:, record_from:]
         return direct_angles(tail, space), fault_magnitudes(tail, space), fi
     dev = {

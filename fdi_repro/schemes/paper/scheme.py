@@ -132,6 +132,7 @@ class PaperFamily:
         *,
         keep_from: int = 0,
         statistics: bool = False,
+        tail_from: int | None = None,
     ) -> list[SchemeResult]:
         """Diagnose ``records`` by every member, sharing the loops and isolations.
 
@@ -140,11 +141,14 @@ class PaperFamily:
         records : SimRecord
         members : sequence of (PaperScheme, PaperModel)
         keep_from : int
-            First sample whose isolation is needed: ``fi``, ``magnitude``, ``fm`` and ``an``
-            from there on (the same as over the whole record).
+            First sample whose isolation is needed: ``fi`` from there on (the same as over the
+            whole record).
         statistics : bool
             Also simulate the open-loop row for the ROC statistics (free ones are always
             returned).
+        tail_from : int, optional
+            First sample of ``magnitude``, ``fm`` and ``an`` (default ``keep_from``; the angles
+            need trigonometry at every sample they are kept for).
 
         Returns
         -------
@@ -166,6 +170,12 @@ class PaperFamily:
             raise ValueError(f"keep_from must be an int, got {keep_from!r}")
         if not 0 <= keep_from < K:
             raise ValueError(f"keep_from must be in [0, {K}), got {keep_from}")
+        if tail_from is None:
+            tail_from = keep_from
+        if isinstance(tail_from, bool) or not isinstance(tail_from, (int, np.integer)):
+            raise ValueError(f"tail_from must be an int, got {tail_from!r}")
+        if not keep_from <= tail_from < K:
+            raise ValueError(f"tail_from must be in [keep_from, {K}), got {tail_from}")
         _flag(statistics, "statistics")
         out: list[SchemeResult | None] = [None] * len(members)
         groups: dict[int, list[int]] = {}
@@ -174,7 +184,7 @@ class PaperFamily:
         for idx in groups.values():
             t0 = time.perf_counter()
             results = _run_estimator(
-                records, [members[i] for i in idx], int(keep_from), bool(statistics)
+                records, [members[i] for i in idx], int(keep_from), int(tail_from), bool(statistics)
             )
             share = (time.perf_counter() - t0) / len(idx)
             for i, r in zip(idx, results):
@@ -191,7 +201,11 @@ def _row(s: PaperScheme, m: PaperModel) -> tuple[float, float]:
 
 
 def _run_estimator(
-    rec: SimRecord, members: list[tuple[PaperScheme, PaperModel]], kk: int, statistics: bool
+    rec: SimRecord,
+    members: list[tuple[PaperScheme, PaperModel]],
+    kk: int,
+    kt_tail: int,
+    statistics: bool,
 ) -> list[SchemeResult]:
     """:meth:`PaperFamily.run_many` for members of one estimator."""
     est = members[0][1].estimator
@@ -296,7 +310,7 @@ def _run_estimator(
         th, fd, onset = rows[key]
         ik = key + (s.isolation, s.influence, s.margin, s.glr_alpha, s.tolerance)
         if ik not in isolated:
-            isolated[ik] = _isolate(s, m, th, fd, onset, kk, kt)
+            isolated[ik] = _isolate(s, m, th, fd, onset, kk, kt, kt_tail)
         fi, mag, fm, an = isolated[ik]
         out.append(
             SchemeResult(
@@ -323,9 +337,9 @@ def _constant_name(s: PaperScheme) -> str:
     return "constant-forgetting T2" if mem == 120.0 else f"constant-forgetting {mem:g} s T2"
 
 
-def _isolate(s: PaperScheme, m: PaperModel, th, fd, onset, kk: int, kt: int):
-    """``(fi, magnitude, fm, an)`` from sample ``kk`` of one member's isolation; ``th`` holds
-    the estimates from sample ``kt``."""
+def _isolate(s: PaperScheme, m: PaperModel, th, fd, onset, kk: int, kt: int, k2: int):
+    """``(fi, magnitude, fm, an)`` of one member's isolation: ``fi`` from sample ``kk``, the
+    others from ``k2``; ``th`` holds the estimates from sample ``kt``."""
     if s.isolation == "mahalanobis":
         assert m.templates is not None  # fitted with the rule
         code, mag = mahalanobis_isolation(
@@ -336,7 +350,7 @@ def _isolate(s: PaperScheme, m: PaperModel, th, fd, onset, kk: int, kt: int):
             s.glr_alpha,
             s.tolerance,
         )
-        return code, mag, None, None
+        return code, mag[:, k2 - kk :], None, None
     cfg = replace(m.config, isolation=s.isolation)
     an, fm, fi = isolation_signals(
         th,
@@ -345,12 +359,13 @@ def _isolate(s: PaperScheme, m: PaperModel, th, fd, onset, kk: int, kt: int):
         m.imx,
         m.nominal.pca,
         cfg,
-        record_from=kk - kt,
+        record_from=k2 - kt,
         prior_onset=onset[:, :kt].any(axis=1),
     )
     fi = fi[:, kk - kt :]
-    col = np.clip(np.abs(fi) - 1, 0, m.imx.p - 1)
-    mag = np.where(fi != 0, np.take_along_axis(fm, col[..., None], -1)[..., 0], np.nan)
+    tail = fi[:, k2 - kk :]
+    col = np.clip(np.abs(tail) - 1, 0, m.imx.p - 1)
+    mag = np.where(tail != 0, np.take_along_axis(fm, col[..., None], -1)[..., 0], np.nan)
     return fi, mag, fm, an
 
 
