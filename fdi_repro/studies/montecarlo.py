@@ -76,7 +76,7 @@ from collections.abc import Iterable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -97,7 +97,7 @@ from ..schemes.base import Scheme
 from ..schemes.paper.config import DiagnosisConfig
 from ..schemes.paper.models import PaperBase, PaperModel
 from ..schemes.paper.nominal import NominalModel
-from ..schemes.paper.scheme import PaperFamily
+from ..schemes.paper.scheme import PaperFamily, PaperScheme
 from ..schemes.registry import resolve
 from ..schemes.signalpca import SignalPCADetector
 from ..schemes.structured import StructuredModel
@@ -116,7 +116,6 @@ __all__ = [
     "COLUMNS",
     "ROC_PARTS",
     # re-exported for convenience: the scenario and scheme vocabularies
-    "Scenario",
     "parse_scenario",
     "DEFAULT_SCENARIOS",
     "run_seed",
@@ -322,7 +321,7 @@ def fit_models(
         if isinstance(fam, tuple) and fam[:1] == ("alone",):
             fitted = [members[0].fit(training, loop)]
         elif isinstance(fam, PaperFamily) and base is not None:
-            fitted = fam.fit_many(training, loop, members, base=base)
+            fitted = fam.fit_many(training, loop, cast("list[PaperScheme]", members), base=base)
         else:
             fitted = fam.fit_many(training, loop, members)
         models.update({s.name: m for s, m in zip(members, fitted)})
