@@ -152,9 +152,10 @@ def plot_magnitudes(
             x, med, lo, hi = [], [], [], []
             for s in sc:
                 e = result.column("magnitude", v, s.name)
+                true = result.column("true_delta", v, s.name)  # the runs' truth
                 e = e[np.isfinite(e)]
                 if e.size:
-                    x.append(s.delta + (k - 0.5 * (len(variants) - 1)) * 0.01)
+                    x.append(float(true[0]) + (k - 0.5 * (len(variants) - 1)) * 0.01)
                     q = np.quantile(e, [0.05, 0.5, 0.95])
                     lo.append(q[1] - q[0])
                     med.append(q[1])
