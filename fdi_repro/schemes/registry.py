@@ -32,7 +32,9 @@ Write the scheme in one file (a class with ``name``, ``description``, ``fit`` an
 importable module: on ``PYTHONPATH`` or installed), whose import registers ``toy``; in Python,
 ``import my_schemes`` before :func:`~fdi_repro.studies.montecarlo.run_montecarlo` does the same.
 A registration is checked at once: the factory must build a scheme with no arguments, and a
-name is registered once.
+name is registered once.  A Monte Carlo with ``workers > 1`` sends its schemes to spawned
+processes, which import the module that defines them: it must be importable there too (on
+``PYTHONPATH`` or installed, not ``__main__``).
 """
 
 from __future__ import annotations
