@@ -152,16 +152,18 @@ class SchemeResult:
 
 @runtime_checkable
 class Scheme(Protocol):
-    """A configured diagnosis scheme (see the module docstring).
+    """A configured diagnosis scheme (see the module docstring): ``name``, ``description``,
+    ``fit`` and ``run`` (a frozen dataclass's fields serve as the two attributes)."""
 
-    Attributes
-    ----------
-    name : str
-    description : str
-    """
+    @property
+    def name(self) -> str:
+        """Registry key and the name of its results."""
+        ...
 
-    name: str
-    description: str
+    @property
+    def description(self) -> str:
+        """One line for the tables."""
+        ...
 
     def fit(self, training: SimRecord, loop: LoopConfig) -> Any:
         """The off-line model from a fault-free training record and the nominal loop."""

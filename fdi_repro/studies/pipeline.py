@@ -8,8 +8,11 @@
   without a family runs alone.
 * :func:`scheme_metrics` turns a :class:`~fdi_repro.schemes.base.SchemeResult` and the runs'
   truths into the per-run numbers of :func:`fdi_repro.studies.metrics.run_metrics`.
-* :func:`diagnose_runs` is the three together: the Monte Carlo
-  (:func:`fdi_repro.studies.montecarlo.run_chunk`) and the evaluation run every scheme this way.
+* :func:`diagnose_runs` is the three together (:func:`diagnose_records` the last two, for
+  records simulated beforehand): the Monte Carlo (:func:`fdi_repro.studies.montecarlo.run_chunk`),
+  the per-seed evidence of the comparison with the paper
+  (:func:`fdi_repro.studies.results.seed_evidence`) and ``fdi-repro reproduce --scheme`` run
+  every scheme this way.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ __all__ = [
     "run_schemes",
     "scheme_metrics",
     "diagnose_runs",
+    "diagnose_records",
     "Diagnosed",
 ]
 
@@ -289,6 +293,49 @@ class Diagnosed:
     results: dict[str, SchemeResult]
 
 
+def diagnose_records(
+    records: SimRecord,
+    truths: Truths,
+    schemes: Sequence[Scheme],
+    models: Mapping[str, Any],
+    arm: int,
+    *,
+    keep_from: int | None = None,
+    statistics: bool = False,
+    horizons: Sequence[float] = (1.0, 30.0, 120.0),
+    tail_s: float = 30.0,
+) -> Diagnosed:
+    """Diagnose simulated ``records`` (with their ``truths``) by every scheme: the second half
+    of :func:`diagnose_runs`, for a study that fits a model on the records themselves."""
+    if not isinstance(truths, Truths) or len(truths) != records.n_runs:
+        raise ValueError(f"truths must be Truths of the {records.n_runs} runs of records")
+    K = records.y.shape[1]
+    ntail = max(1, int(round(check_positive(tail_s, "tail_s") / records.Ts)))
+    if keep_from is None:
+        keep_from = min(int(truths.fault_step.min()), K - ntail)
+    results = run_schemes(
+        records,
+        schemes,
+        models,
+        keep_from=keep_from,
+        statistics=statistics,
+        tail_from=max(keep_from, K - ntail),
+    )
+    metrics = {
+        s.name: scheme_metrics(
+            results[s.name],
+            truths,
+            arm,
+            horizons=horizons,
+            tail_s=tail_s,
+            isolates=getattr(s, "isolates", True),
+            from_step=keep_from,
+        )
+        for s in schemes
+    }
+    return Diagnosed(records, truths, metrics, results)
+
+
 def diagnose_runs(
     configs: Sequence[LoopConfig],
     seeds: Sequence[int],
@@ -331,30 +378,14 @@ def diagnose_runs(
             f"configs and seeds have mismatched lengths {len(configs)} and {len(seeds)}"
         )
     records = simulate(configs, seeds)
-    truths = Truths.of_records(records, scenarios)
-    K = records.y.shape[1]
-    if keep_from is None:
-        ntail = max(1, int(round(check_positive(tail_s, "tail_s") / records.Ts)))
-        keep_from = min(int(truths.fault_step.min()), K - ntail)
-    ntail = max(1, int(round(check_positive(tail_s, "tail_s") / records.Ts)))
-    results = run_schemes(
+    return diagnose_records(
         records,
+        Truths.of_records(records, scenarios),
         schemes,
         models,
+        arm,
         keep_from=keep_from,
         statistics=statistics,
-        tail_from=max(keep_from, K - ntail),
+        horizons=horizons,
+        tail_s=tail_s,
     )
-    metrics = {
-        s.name: scheme_metrics(
-            results[s.name],
-            truths,
-            arm,
-            horizons=horizons,
-            tail_s=tail_s,
-            isolates=getattr(s, "isolates", True),
-            from_step=keep_from,
-        )
-        for s in schemes
-    }
-    return Diagnosed(records, truths, metrics, results)

@@ -35,19 +35,24 @@ from ..loop.simulation import LoopConfig, simulate
 from ..loop.tuning import relay_autotune
 from ..schemes.paper.config import DiagnosisConfig
 from ..schemes.paper.diagnosis import DiagnosisResult
+from ..schemes.paper.models import PaperModel
+from ..schemes.paper.scheme import PaperScheme
 from .experiments import (
     DEFAULT_SEED,
     FAULT_TIME,
     PAPER,
     RunSummary,
     Setup,
+    experiment_config,
     nominal_model,
     run_experiments,
     setup,
+    summaries_from_metrics,
     summarize,
 )
 from .metrics import fraction_summary
 from .outputs import to_jsonable
+from .pipeline import Truths, diagnose_records
 
 __all__ = [
     "Reproduction",
@@ -313,6 +318,35 @@ def _training_records(loop: LoopConfig, diagnosis: DiagnosisConfig, seeds):
     return [rec.run(i) for i in range(rec.n_runs)]
 
 
+def _fault_summaries(s: Setup, seeds: tuple[int, ...], ramp: float) -> dict[str, list]:
+    """F1a and F1b on every seed, diagnosed by the paper's scheme through the one composition
+    (:func:`fdi_repro.studies.pipeline.diagnose_records`): one batch with the set-up's nominal
+    model, or, with ``training="same-run"``, each seed's pair with a model trained on its own
+    nominal stretch (as :func:`fdi_repro.studies.experiments.run_experiments` does)."""
+    n = len(seeds)
+    cfg = s.diagnosis
+    configs = [experiment_config(f, s.loop, ramp=ramp) for f in ["F1a"] * n + ["F1b"] * n]
+    runs = list(seeds) * 2
+    scheme = PaperScheme(diagnosis=cfg, isolation=cfg.isolation)
+    arm = cfg.arm_step(s.loop.Ts)
+    groups = [list(range(2 * n))] if cfg.training != "same-run" else [[i, n + i] for i in range(n)]
+    out: list = [None] * (2 * n)
+    for idx in groups:
+        rec = simulate([configs[i] for i in idx], [runs[i] for i in idx])
+        nominal = (
+            s.nominal
+            if cfg.training != "same-run"
+            else nominal_model(s.loop, cfg, rec, s.theta_nom, s.influence)
+        )
+        model = PaperModel.of(nominal, s.imx, cfg, rec.Ts, rec.y.shape[1])
+        dg = diagnose_records(
+            rec, Truths.of_records(rec), [scheme], {scheme.name: model}, arm, keep_from=0
+        )
+        for i, sm in zip(idx, summaries_from_metrics(dg.metrics[scheme.name], s.imx.names)):
+            out[i] = sm
+    return {"F1a": out[:n], "F1b": out[n:]}
+
+
 def seed_evidence(
     s: Setup, seeds, relay: dict, rho_half_r: float, ramp: float = 0.0, training_seeds=None
 ) -> Evidence:
@@ -339,16 +373,7 @@ def seed_evidence(
         pca = nominal_model(s.loop, cfg, rec, s.theta_nom, s.influence).pca
         eig.append(pca.eigenvalues)
         ev2.append(float(pca.cumulative_variance[min(1, pca.eigenvalues.size - 1)]))
-    n = len(seeds)
-    if cfg.training == "same-run":
-        pairs = [run_experiments(["F1a", "F1b"], [sd, sd], s, ramp=ramp) for sd in seeds]
-        sums = {"F1a": [summarize(r, 0) for r in pairs], "F1b": [summarize(r, 1) for r in pairs]}
-    else:
-        res = run_experiments(["F1a"] * n + ["F1b"] * n, list(seeds) * 2, s, ramp=ramp)
-        sums = {
-            "F1a": [summarize(res, i) for i in range(n)],
-            "F1b": [summarize(res, n + i) for i in range(n)],
-        }
+    sums = _fault_summaries(s, seeds, ramp)
     statuses: dict = {k: [] for k in ROW_KEYS}
     fixed = offline_statuses(
         s.nominal.pca.eigenvalues, 0.0, s.nominal.samples.shape[0], relay, rho_half_r

@@ -169,4 +169,4 @@ def run_paper(
     if not isinstance(record, SimRecord):
         raise ValueError(f"record must be a SimRecord, got {type(record).__name__}")
     model = PaperModel.of(nominal, imx, cfg, record.Ts, record.y.shape[1])
-    return PaperScheme(name=scheme, diagnosis=cfg).run(record, model)
+    return PaperScheme(name=scheme, diagnosis=cfg, isolation=cfg.isolation).run(record, model)
