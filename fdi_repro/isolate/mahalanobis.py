@@ -27,9 +27,9 @@ eigen-directions holding all but ``1e-9`` of the variance (a pseudo-inverse), so
 transient away from unit static gain is not an infinitely significant deviation.
 
 The templates of the paper's scheme are fitted to its nominal model by
-:func:`fdi_repro.schemes.mahalanobis.fit_gaussian_templates`, and
-:func:`fdi_repro.schemes.mahalanobis.run_paper_mahalanobis` replaces only the isolation of the
-paper's scheme with this one.
+:func:`fdi_repro.schemes.mahalanobis.fit_gaussian_templates`, and the registry's
+``mahalanobis`` scheme (:class:`fdi_repro.schemes.paper.scheme.PaperScheme` with
+``isolation="mahalanobis"``) replaces only the isolation of the paper's scheme with this one.
 """
 
 from __future__ import annotations
