@@ -150,11 +150,12 @@ def plot_magnitudes(
         sc = [(s.name, f) for s in plan.scenarios if (f := s.single) and f.parameter == nm]
         for k, v in enumerate(variants):
             x, med, lo, hi = [], [], [], []
-            for name, f in sc:
+            for name, _f in sc:
                 e = result.column("magnitude", v, name)
+                true = result.column("true_delta", v, name)  # the runs' truth
                 e = e[np.isfinite(e)]
                 if e.size:
-                    x.append(f.factor - 1.0 + (k - 0.5 * (len(variants) - 1)) * 0.01)
+                    x.append(float(true[0]) + (k - 0.5 * (len(variants) - 1)) * 0.01)
                     q = np.quantile(e, [0.05, 0.5, 0.95])
                     lo.append(q[1] - q[0])
                     med.append(q[1])
