@@ -61,7 +61,7 @@ def filterpy_rate(n_samples: int = 3600) -> float:
 
     rec = simulate(LoopConfig(), [0])
     Phi = regressor_matrix(rec.y[0], rec.r[0], ORDER)
-    lam = ForgettingSchedule().lam(np.arange(Phi.shape[0]))
+    lam = ForgettingSchedule(Ts=rec.Ts).lam(np.arange(Phi.shape[0]))
     kf = KalmanFilter(dim_x=5, dim_z=1)
     kf.F, kf.Q, kf.R, kf.P = np.eye(5), np.zeros((5, 5)), np.eye(1), 1e3 * np.eye(5)
     t = time.perf_counter()
@@ -182,11 +182,11 @@ def main() -> None:
         stn = stages(s, 1000)
         rec = simulate(LoopConfig(), list(range(1000)))
         Phi = regressor_matrix(rec.y, rec.r, ORDER)
-        rls(Phi[:2], rec.y[:2], start=ORDER.start)
+        rls(Phi[:2], rec.y[:2], start=ORDER.start, Ts=rec.Ts)
         fp, t_rls = 0.0, np.inf
         for _ in range(3):  # interleaved: noise hits both alike
             fp = max(fp, filterpy_rate())
-            t_rls = min(t_rls, best_of(lambda: rls(Phi, rec.y, start=ORDER.start), 1))
+            t_rls = min(t_rls, best_of(lambda: rls(Phi, rec.y, start=ORDER.start, Ts=rec.Ts), 1))
         rate = 1000 * (rec.y.shape[1] - ORDER.start) / t_rls
         mc_runs = 100 if args.quick else 1000
         mc_wall, mc_elapsed, mc_rss = montecarlo(mc_runs, cache)

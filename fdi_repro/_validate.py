@@ -10,6 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "as_finite_array",
+    "as_real_array",
     "check_positive",
     "check_int",
     "check_probability",
@@ -24,7 +25,8 @@ def as_finite_array(
     min_len: int | None = None,
     axis: int = -1,
 ) -> NDArray[np.float64]:
-    """Return ``x`` as a float array, refusing NaN/inf, a wrong ``ndim`` or too few samples.
+    """Return ``x`` as a float array, refusing complex values, NaN/inf, a wrong ``ndim`` or too
+    few samples.
 
     Parameters
     ----------
@@ -39,10 +41,7 @@ def as_finite_array(
     axis : int
         Axis along which ``min_len`` is checked.
     """
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be numeric array-like ({exc})") from None
+    arr = as_real_array(x, name)
     if ndim is not None:
         allowed = (ndim,) if isinstance(ndim, int) else tuple(ndim)
         if arr.ndim not in allowed:
@@ -52,6 +51,27 @@ def as_finite_array(
     if min_len is not None and (arr.ndim == 0 or arr.shape[axis] < min_len):
         got = 0 if arr.ndim == 0 else arr.shape[axis]
         raise ValueError(f"{name} is too short: needs at least {min_len} samples, got {got}")
+    return arr
+
+
+def as_real_array(x: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Return ``x`` as a float array, refusing what is not real numbers (complex values
+    included: casting them to float would silently drop the imaginary part); NaN and inf pass.
+
+    Parameters
+    ----------
+    x : array_like
+        The data.
+    name : str
+        Argument name used in the error message.
+    """
+    try:
+        raw = np.asarray(x)
+        if raw.dtype.kind == "c":
+            raise TypeError(f"got complex values ({raw.dtype})")
+        arr = np.asarray(raw, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be real numeric array-like ({exc})") from None
     return arr
 
 

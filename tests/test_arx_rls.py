@@ -18,6 +18,7 @@ from fdi_repro.ident.rls import ForgettingSchedule, RecursiveLeastSquares, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
 
 THETA_TRUE = np.array([-1.2, 0.45, -0.05, 0.3, 0.2])  # a stable ARX(3,2,6)
+TS = 1.0 / 3.0  # the paper's sampling period [s]: the schedule's times need it
 
 
 def _arx_data(K=3000, seed=0, noise=1e-3, theta=THETA_TRUE, order=ARXOrder()):
@@ -136,11 +137,11 @@ def test_stepwise_equals_whole_record_and_batched_equals_per_run():
     order = ARXOrder()
     Phi = regressor_matrix(rec.y, rec.r, order)
     det = np.array([-1, 320, 250])
-    batch = rls(Phi, rec.y, start=order.start, detections=det)
+    batch = rls(Phi, rec.y, start=order.start, detections=det, Ts=TS)
     for i in range(3):
-        one = rls(Phi[i], rec.y[i], start=order.start, detections=det[i : i + 1])
+        one = rls(Phi[i], rec.y[i], start=order.start, detections=det[i : i + 1], Ts=TS)
         np.testing.assert_array_equal(batch.theta[i], one.theta[0])
-    est = RecursiveLeastSquares(5, 3, k0=order.start)
+    est = RecursiveLeastSquares(5, 3, k0=order.start, Ts=TS)
     for k in range(order.start, Phi.shape[1]):
         if np.any(det == k):
             est.fault_detected(det == k)
@@ -149,7 +150,7 @@ def test_stepwise_equals_whole_record_and_batched_equals_per_run():
 
 
 def test_schedule_values_and_post_fault_law():
-    s = ForgettingSchedule()
+    s = ForgettingSchedule(Ts=TS)
     assert s.startup_steps == 120
     assert s.tau(0) == pytest.approx(60) and s.tau(119) == pytest.approx(60)
     assert s.tau(120) == pytest.approx(360)
@@ -159,14 +160,14 @@ def test_schedule_values_and_post_fault_law():
     assert s.tau(kf + 36, kf) == pytest.approx(30 * eta + 60 * (1 - eta))
     assert s.tau(kf + 5000, kf) == pytest.approx(60, rel=1e-6)
     assert s.tau(kf - 1, kf) == pytest.approx(360)
-    r = ForgettingSchedule(recover=100.0)
+    r = ForgettingSchedule(Ts=TS, recover=100.0)
     assert r.tau(kf + 301, kf) == pytest.approx(360)
 
 
 @pytest.mark.parametrize(
     "forgetting",
     [
-        ForgettingSchedule(),
+        ForgettingSchedule(Ts=TS),
         ForgettingSchedule(Ts=1.0, tau_s=3.0, tau_n=9.0, tau_f=2.0, beta=2.0, startup=1.0),
         ForgettingSchedule(Ts=1.0, tau_s=3.0, tau_n=9.0, tau_f=2.0, beta=2.0, startup=0.0),
         ForgettingSchedule(
@@ -189,8 +190,8 @@ def test_law_table_holds_every_phase_of_the_schedule(forgetting):
         args = (0.0, *forgetting.kernel_args())
         Ts, tau_s, tau_n, tau_f, beta, startup, recover = forgetting.kernel_args()
     else:
-        args = (forgetting, *ForgettingSchedule().kernel_args())
-        startup, recover = ForgettingSchedule().startup_steps, -1
+        args = (forgetting, *ForgettingSchedule(Ts=TS).kernel_args())
+        startup, recover = ForgettingSchedule(Ts=TS).startup_steps, -1
     tab = _rls._law_table(K, *args)
     assert tab.shape == (K + 2, 3)  # rows 0 .. K-1, then PHASE_NOMINAL and PHASE_STARTUP
     k, kf = (a.ravel() for a in np.meshgrid(np.arange(K), np.arange(-1, K)))
@@ -298,7 +299,7 @@ def test_windup_guard_never_touches_the_paper_schedule_with_dither_on():
     rec = simulate(cfg, [10, 11])
     order = ARXOrder()
     Phi = regressor_matrix(rec.y, rec.r, order)
-    res = rls(Phi, rec.y, start=order.start, detections=np.array([2525, 2530]))
+    res = rls(Phi, rec.y, start=order.start, detections=np.array([2525, 2530]), Ts=TS)
     assert not res.guarded.any()
     assert np.all(np.trace(res.P, axis1=1, axis2=2) < 1e-2 * 1e8)
 
@@ -310,14 +311,14 @@ def test_detections_mask_equals_int_form_and_allows_several():
     K = Phi.shape[1]
     mask = np.zeros((1, K), dtype=bool)
     mask[0, 400] = True
-    a = rls(Phi, rec.y, start=order.start, detections=np.array([400]))
-    b = rls(Phi, rec.y, start=order.start, detections=mask)
+    a = rls(Phi, rec.y, start=order.start, detections=np.array([400]), Ts=TS)
+    b = rls(Phi, rec.y, start=order.start, detections=mask, Ts=TS)
     np.testing.assert_array_equal(a.theta, b.theta)
     mask[0, 700] = True
-    c = rls(Phi, rec.y, start=order.start, detections=mask)
+    c = rls(Phi, rec.y, start=order.start, detections=mask, Ts=TS)
     assert c.lam[0, 700] == pytest.approx(1 - 1 / 30) and a.lam[0, 700] > 1 - 1 / 59
     with pytest.raises(ValueError, match=r"^detections must be"):
-        rls(Phi, rec.y, detections=np.zeros((1, 5), dtype=bool))
+        rls(Phi, rec.y, detections=np.zeros((1, 5), dtype=bool), Ts=TS)
 
 
 # ---------------------------------------------------------------------- found by mutation testing
@@ -325,8 +326,8 @@ def test_detections_mask_equals_int_form_and_allows_several():
 
 
 def test_tau_before_and_after_recover_and_at_its_boundaries():
-    s = ForgettingSchedule(recover=100.0)  # 300 samples at Ts = 1/3
-    assert s.recover_steps == 300 and ForgettingSchedule().recover_steps == -1
+    s = ForgettingSchedule(Ts=TS, recover=100.0)  # 300 samples at Ts = 1/3
+    assert s.recover_steps == 300 and ForgettingSchedule(Ts=TS).recover_steps == -1
     kf = 1000
     for j in (0, 1, 36, 150, 299):  # still the post-fault law before recover
         eta = np.exp(-j / 3 / 12.0)
@@ -334,17 +335,17 @@ def test_tau_before_and_after_recover_and_at_its_boundaries():
     assert s.tau(kf + 300, kf) == 360.0  # back to tau_n exactly at recover
     assert s.tau(kf - 1, kf) == 360.0  # a detection in the future is not in force
     # a recover shorter than half a sample rounds to 0 steps: straight back to tau_n
-    assert ForgettingSchedule(recover=0.1).recover_steps == 0
-    assert ForgettingSchedule(recover=0.1).tau(kf, kf) == 360.0
+    assert ForgettingSchedule(Ts=TS, recover=0.1).recover_steps == 0
+    assert ForgettingSchedule(Ts=TS, recover=0.1).tau(kf, kf) == 360.0
     # k_f = 0 is a detection (only negative means none), during the start-up as well
-    assert ForgettingSchedule().tau(5, 0) == pytest.approx(
+    assert ForgettingSchedule(Ts=TS).tau(5, 0) == pytest.approx(
         (10 * np.exp(-5 / 36) + 20 * (1 - np.exp(-5 / 36))) * 3, rel=1e-12
     )
-    assert ForgettingSchedule().tau(5, -1) == 60.0
+    assert ForgettingSchedule(Ts=TS).tau(5, -1) == 60.0
 
 
 def test_tau_any_integer_dtype_and_shapes():
-    s = ForgettingSchedule()
+    s = ForgettingSchedule(Ts=TS)
     want = s.tau(1036, 1000)
     got = s.tau(np.array([1036], dtype=np.uint16), np.array([1000], dtype=np.uint16))
     assert got.dtype == float and got[0] == want
@@ -369,7 +370,7 @@ def test_schedule_fields_are_floats_and_checked_by_name():
     s = ForgettingSchedule(Ts=np.float32(0.5), tau_s=20, startup=np.int64(40), recover=np.int64(9))
     for name in ("Ts", "tau_s", "startup", "recover"):
         assert type(getattr(s, name)) is float, name
-    assert ForgettingSchedule(startup=0.0).tau(0) == 360.0  # no start-up region
+    assert ForgettingSchedule(Ts=TS, startup=0.0).tau(0) == 360.0  # no start-up region
     with pytest.raises(ValueError, match=_msg("startup must be finite and >= 0, got -1.0")):
         ForgettingSchedule(startup=-1.0)
     with pytest.raises(ValueError, match=_msg("recover must be finite and > 0, got 0.0")):
@@ -444,15 +445,15 @@ def test_before_start_rows_hold_theta0_lambda_one_and_the_schedule():
     Phi = regressor_matrix(rec.y, rec.r, order)
     start = 130  # after the start-up region (120 samples)
     th0 = np.array([0.1, -0.2, 0.3, -0.4, 0.5])
-    res = rls(Phi, rec.y, start=start, theta0=th0)
+    res = rls(Phi, rec.y, start=start, theta0=th0, Ts=TS)
     np.testing.assert_array_equal(res.theta[0, :start], np.tile(th0, (start, 1)))
     np.testing.assert_array_equal(res.lam[0, :start], 1.0)
     np.testing.assert_array_equal(res.tau[0, :120], 60.0)
     np.testing.assert_array_equal(res.tau[0, 120:start], 360.0)
-    s = ForgettingSchedule()
+    s = ForgettingSchedule(Ts=TS)
     np.testing.assert_array_equal(res.tau[0], s.tau(np.arange(Phi.shape[1])))
     # start defaults to 0: the first sample is processed
-    assert rls(Phi[0, 8:], rec.y[0, 8:]).lam[0, 0] == 1 - 1 / 60
+    assert rls(Phi[0, 8:], rec.y[0, 8:], Ts=TS).lam[0, 0] == 1 - 1 / 60
 
 
 def test_detections_at_the_edges_of_the_record():
@@ -461,10 +462,10 @@ def test_detections_at_the_edges_of_the_record():
     Phi = regressor_matrix(rec.y, rec.r, order)[:, 8:]
     y = rec.y[:, 8:]
     K = Phi.shape[1]
-    at0 = rls(Phi, y, detections=np.array([0]))
+    at0 = rls(Phi, y, detections=np.array([0]), Ts=TS)
     assert at0.lam[0, 0] == 1 - 1 / 30  # k_f = 0 is a detection
-    plain = rls(Phi, y)
-    late = rls(Phi, y, detections=np.array([K]))  # at or after the end: ignored
+    plain = rls(Phi, y, Ts=TS)
+    late = rls(Phi, y, detections=np.array([K]), Ts=TS)  # at or after the end: ignored
     np.testing.assert_array_equal(late.theta, plain.theta)
     with pytest.raises(
         ValueError,
@@ -472,7 +473,7 @@ def test_detections_at_the_edges_of_the_record():
             f"detections must be ints of shape (1,) or a bool mask of shape (1, {K}), got bool (1,)"
         ),
     ):
-        rls(Phi, y, detections=np.array([True]))
+        rls(Phi, y, detections=np.array([True]), Ts=TS)
     with pytest.raises(
         ValueError,
         match=_msg(
@@ -480,15 +481,15 @@ def test_detections_at_the_edges_of_the_record():
             f"got int64 (1, {K})"
         ),
     ):
-        rls(Phi, y, detections=np.zeros((1, K), dtype=np.int64))
+        rls(Phi, y, detections=np.zeros((1, K), dtype=np.int64), Ts=TS)
 
 
 def test_rls_arguments_are_checked_by_name():
     Phi, y = np.ones((10, 5)), np.ones(10)
-    assert rls(Phi, y[None]).theta.shape == (1, 10, 5)  # y (1, K) with Phi (K, m)
-    assert rls(np.ones((10, 1)), y).theta.shape == (1, 10, 1)  # a single regressor
-    assert rls(Phi, y, start=9).theta.shape == (1, 10, 5)  # one sample processed
-    assert rls(Phi, y, p0=100.0, trace_max=500.0).P.shape == (1, 5, 5)  # p0 m == trace_max
+    assert rls(Phi, y[None], Ts=TS).theta.shape == (1, 10, 5)  # y (1, K) with Phi (K, m)
+    assert rls(np.ones((10, 1)), y, Ts=TS).theta.shape == (1, 10, 1)  # a single regressor
+    assert rls(Phi, y, start=9, Ts=TS).theta.shape == (1, 10, 5)  # one sample processed
+    assert rls(Phi, y, p0=100.0, trace_max=500.0, Ts=TS).P.shape == (1, 5, 5)  # p0 m == trace_max
     cases = [
         (dict(Phi=np.ones((1, 1, 10, 5))), "Phi must have ndim in (2, 3), got shape (1, 1, 10, 5)"),
         (dict(y=np.ones((1, 1, 10))), "y must have ndim in (1, 2), got shape (1, 1, 10)"),
@@ -505,26 +506,26 @@ def test_rls_arguments_are_checked_by_name():
         (dict(theta0=[np.nan] * 5), "theta0 contains NaN or inf"),
     ]
     for kw, text in cases:
-        args = dict(Phi=Phi, y=y) | kw
+        args = dict(Phi=Phi, y=y, Ts=TS) | kw
         with pytest.raises(ValueError, match=_msg(text)):
             rls(**args)
-    res = rls(Phi, y, theta0=np.arange(5.0)[None], start=3)
+    res = rls(Phi, y, theta0=np.arange(5.0)[None], start=3, Ts=TS)
     np.testing.assert_array_equal(res.theta[0, 0], np.arange(5.0))
 
 
 def test_recursive_least_squares_defaults_state_and_messages():
-    est = RecursiveLeastSquares(3)
+    est = RecursiveLeastSquares(3, Ts=TS)
     assert (est.n_runs, est.n_params, est.k, est.trace_max) == (1, 3, 0, 1e8)
     np.testing.assert_array_equal(est.lam, [1.0])
     np.testing.assert_array_equal(est.tau, [0.0])
     assert est.guarded.dtype == bool and not est.guarded.any()
     assert est.k_f.dtype == np.int64 and est.k_f.tolist() == [-1]
     np.testing.assert_array_equal(est.P, 1e3 * np.eye(3)[None])
-    assert RecursiveLeastSquares(1, 1, trace_max=1e3).trace_max == 1e3
-    assert RecursiveLeastSquares(5, p0=100.0, trace_max=500.0).trace_max == 500.0
-    e2 = RecursiveLeastSquares(2, 3, theta0=[1.0, 2.0])
+    assert RecursiveLeastSquares(1, 1, trace_max=1e3, Ts=TS).trace_max == 1e3
+    assert RecursiveLeastSquares(5, p0=100.0, trace_max=500.0, Ts=TS).trace_max == 500.0
+    e2 = RecursiveLeastSquares(2, 3, theta0=[1.0, 2.0], Ts=TS)
     np.testing.assert_array_equal(e2.theta, [[1.0, 2.0]] * 3)
-    e3 = RecursiveLeastSquares(2, 3, theta0=[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
+    e3 = RecursiveLeastSquares(2, 3, theta0=[[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]], Ts=TS)
     np.testing.assert_array_equal(e3.theta[2], [5.0, 6.0])
     cases = [
         (dict(n_params=0), "n_params must be >= 1, got 0"),
@@ -539,8 +540,8 @@ def test_recursive_least_squares_defaults_state_and_messages():
     ]
     for kw, text in cases:
         with pytest.raises(ValueError, match=_msg(text)):
-            RecursiveLeastSquares(**(dict(n_params=2, n_runs=3) | kw))
-    e = RecursiveLeastSquares(2, 2)
+            RecursiveLeastSquares(**(dict(n_params=2, n_runs=3, Ts=TS) | kw))
+    e = RecursiveLeastSquares(2, 2, Ts=TS)
     with pytest.raises(ValueError, match=_msg("phi must have shape (2, 2), got (2,)")):
         e.step(np.ones(2), np.ones(2))
     with pytest.raises(ValueError, match=_msg("y must have shape (2,), got (1,)")):
@@ -560,8 +561,8 @@ def test_recursive_least_squares_defaults_state_and_messages():
 
 
 def test_fault_detected_and_current_lambda_follow_the_schedule():
-    s = ForgettingSchedule()
-    est = RecursiveLeastSquares(2, 3, k0=200)
+    s = ForgettingSchedule(Ts=TS)
+    est = RecursiveLeastSquares(2, 3, k0=200, Ts=TS)
     np.testing.assert_array_equal(est.current_lambda(), np.full(3, 1 - 1 / 360))
     est.fault_detected(np.array([False, True, False]))
     assert est.k_f.tolist() == [-1, 200, -1]
@@ -572,3 +573,105 @@ def test_fault_detected_and_current_lambda_follow_the_schedule():
     est.fault_detected()  # all runs, at k = 201
     assert est.k_f.tolist() == [201, 201, 201]
     np.testing.assert_allclose(est.current_lambda(), s.lam(np.full(3, 201), np.full(3, 201)))
+
+
+# ---------------------------------------------------------------------- bad input (issue 16)
+
+
+def test_the_schedule_needs_its_sampling_period():
+    """The schedule's times are in seconds: without a sampling period nothing converts them to
+    samples (no silent 1/3 s); rls() and RecursiveLeastSquares take it as Ts."""
+    Phi, y = np.ones((10, 5)), np.ones(10)
+    need = (
+        "Ts is required: the forgetting schedule's times are in seconds (give Ts, the "
+        "sampling period [s], or ForgettingSchedule(Ts=...))"
+    )
+    with pytest.raises(ValueError, match=_msg(need)):
+        rls(Phi, y)
+    with pytest.raises(ValueError, match=_msg(need)):
+        RecursiveLeastSquares(5)
+    unset = (
+        "Ts is unset: the schedule's times are in seconds, so its laws need the sampling "
+        "period (ForgettingSchedule(Ts=...), .for_period(Ts), or the Ts of rls() and "
+        "RecursiveLeastSquares)"
+    )
+    for call in (
+        lambda: ForgettingSchedule().tau(0),
+        lambda: ForgettingSchedule().lam(0),
+        lambda: ForgettingSchedule().startup_steps,
+        lambda: ForgettingSchedule(recover=9.0).recover_steps,
+        lambda: ForgettingSchedule().period,
+    ):
+        with pytest.raises(ValueError, match=_msg(unset)):
+            call()
+    # the period given is the one used: 20 s of start-up memory is 40 samples at Ts = 0.5 s
+    assert rls(Phi, y, Ts=0.5).tau[0, 0] == 40.0
+    assert RecursiveLeastSquares(5, Ts=0.5).current_lambda()[0] == 1 - 1 / 40
+    np.testing.assert_array_equal(
+        rls(Phi, y, Ts=0.5).theta, rls(Phi, y, ForgettingSchedule(Ts=0.5)).theta
+    )
+    assert rls(Phi, y, ForgettingSchedule(Ts=0.5), Ts=0.5).tau[0, 0] == 40.0
+    with pytest.raises(
+        ValueError, match=_msg("forgetting.Ts = 0.5 differs from the loop's Ts = 0.25")
+    ):
+        rls(Phi, y, ForgettingSchedule(Ts=0.5), Ts=0.25)
+    with pytest.raises(ValueError, match=_msg("Ts must be finite and > 0, got 0.0")):
+        rls(Phi, y, Ts=0.0)
+    with pytest.raises(ValueError, match=_msg("Ts must be finite and > 0, got -1")):
+        RecursiveLeastSquares(5, forgetting=0.9, Ts=-1)  # checked even when not needed
+    # a constant lambda has no times: no Ts needed
+    assert rls(Phi, y, 0.9).tau[0, 0] == pytest.approx(10.0)
+    # a schedule's one-sample check waits for its period, then applies
+    with pytest.raises(ValueError, match=_msg("tau_f must exceed one sample (Ts), got 0.25")):
+        ForgettingSchedule(tau_f=0.25).for_period(0.25)
+
+
+def test_an_overflowing_recursion_is_refused_not_returned_as_nan():
+    rng = np.random.default_rng(30)
+    Phi, y = rng.standard_normal((2, 100, 3)), rng.standard_normal((2, 100))
+    Phi[1] *= 1e160  # |phi|^2 p0 ~ 1e323: beyond the floating-point range
+    y[1] *= 1e160
+    text = (
+        "Phi and y overflow the recursion in run(s) [1] (non-finite theta or P): "
+        "rescale the regressors and outputs"
+    )
+    with pytest.raises(ValueError, match=_msg(text)):
+        rls(Phi, y, 0.99)
+    ok = rls(Phi[:1], y[:1], 0.99)  # the other run alone is fine
+    assert np.isfinite(ok.theta).all() and np.isfinite(ok.P).all()
+    # the step-wise filter refuses the step and keeps its state
+    est = RecursiveLeastSquares(3, 2, forgetting=0.99)
+    est.step(Phi[:, 0] * [[1.0], [1e-160]], y[:, 0] * [1.0, 1e-160])
+    theta, P, k = est.theta.copy(), est.P.copy(), est.k
+    with pytest.raises(ValueError, match=_msg(text)):
+        est.step(Phi[:, 1], y[:, 1])
+    np.testing.assert_array_equal(est.theta, theta)
+    np.testing.assert_array_equal(est.P, P)
+    assert est.k == k
+
+
+def test_complex_data_are_refused_not_cast():
+    Phi, y = np.ones((10, 5)), np.ones(10)
+    with pytest.raises(
+        ValueError,
+        match=_msg("Phi must be real numeric array-like (got complex values (complex128))"),
+    ):
+        rls(Phi + 1j, y, 0.9)
+    with pytest.raises(
+        ValueError,
+        match=_msg("y must be real numeric array-like (got complex values (complex128))"),
+    ):
+        rls(Phi, y + 0j, 0.9)  # even with a zero imaginary part: the type is the error
+    with pytest.raises(
+        ValueError,
+        match=_msg("phi must be real numeric array-like (got complex values (complex128))"),
+    ):
+        RecursiveLeastSquares(5, forgetting=0.9).step(Phi[:1] * 1j, y[:1])
+
+
+def test_rls_result_equality_is_identity():
+    res = rls(np.ones((10, 2)), np.ones(10), 0.9)
+    again = rls(np.ones((10, 2)), np.ones(10), 0.9)
+    assert res == res and res != again  # no "truth value of an array is ambiguous"
+    assert len({res, again}) == 2  # hashable, by identity
+    np.testing.assert_array_equal(res.theta, again.theta)  # the values: compare the arrays

@@ -84,8 +84,8 @@ def test_stepwise_rls_equals_the_whole_record_kernel():
     Phi = regressor_matrix(rec.y, rec.r, ex.DiagnosisConfig().order)
     det = np.zeros(rec.y.shape, dtype=bool)
     det[0, 460] = det[1, 470] = det[1, 700] = True
-    whole = rls(Phi, rec.y, start=7, detections=det)
-    est = RecursiveLeastSquares(5, 2, ForgettingSchedule(), k0=7)
+    whole = rls(Phi, rec.y, start=7, detections=det, Ts=rec.Ts)
+    est = RecursiveLeastSquares(5, 2, ForgettingSchedule(), k0=7, Ts=rec.Ts)
     for k in range(7, rec.y.shape[1]):
         if det[:, k].any():
             est.fault_detected(det[:, k])
@@ -104,7 +104,7 @@ def test_open_loop_estimates_equal_rls():
     Phi = regressor_matrix(rec.y, rec.r, cfg.order)
     np.testing.assert_array_equal(
         open_loop_estimates(rec, cfg, keep_from=30),
-        rls(Phi, rec.y, start=cfg.order.start).theta[:, 30:],
+        rls(Phi, rec.y, start=cfg.order.start, Ts=rec.Ts).theta[:, 30:],
     )
 
 
@@ -277,13 +277,19 @@ def test_an_edited_callee_recompiles_its_callers(tmp_path, where):
         (lambda: rls(np.full((20, 2), np.nan), np.zeros(20)), "Phi"),
         (lambda: rls(np.zeros((20, 2)), np.zeros(19)), "y must have shape"),
         (lambda: rls(np.zeros((20, 2)), np.zeros(20), start=2.5), "start"),
-        (lambda: rls(np.zeros((20, 2)), np.zeros(20), detections=np.zeros(20)), "detections"),
-        (lambda: rls(np.zeros((20, 2)), np.zeros(20), theta0=np.zeros(3)), "theta0"),
         (
-            lambda: RecursiveLeastSquares(2).step(np.zeros((1, 3)), np.zeros(1)),
+            lambda: rls(np.zeros((20, 2)), np.zeros(20), detections=np.zeros(20), Ts=1 / 3),
+            "detections",
+        ),
+        (lambda: rls(np.zeros((20, 2)), np.zeros(20), theta0=np.zeros(3), Ts=1 / 3), "theta0"),
+        (
+            lambda: RecursiveLeastSquares(2, Ts=1 / 3).step(np.zeros((1, 3)), np.zeros(1)),
             "phi must have shape",
         ),
-        (lambda: RecursiveLeastSquares(2).step(np.zeros((1, 2)), [np.inf]), "y contains NaN"),
+        (
+            lambda: RecursiveLeastSquares(2, Ts=1 / 3).step(np.zeros((1, 2)), [np.inf]),
+            "y contains NaN",
+        ),
         (lambda: ForgettingSchedule().tau(1.5), "k must be non-negative integers"),
         (lambda: DiagnosisConfig(release=0.0), "release"),
         (lambda: DiagnosisConfig(isolation_space="pca"), "isolation_space"),

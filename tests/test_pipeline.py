@@ -135,7 +135,7 @@ def test_diagnose_matches_offline_rls_before_the_first_detection(paper_runs):
     rec = res.record
     order = ARXOrder()
     Phi = regressor_matrix(rec.y, rec.r, order)
-    off = rls(Phi, rec.y, start=order.start)
+    off = rls(Phi, rec.y, start=order.start, Ts=rec.Ts)
     first = [np.flatnonzero(res.onset[i]) for i in range(3)]
     for i in range(3):
         k1 = first[i][0] if first[i].size else rec.y.shape[1] - 1

@@ -22,7 +22,10 @@ Numerical guards (10^6-sample runs, no excitation):
   The default ``trace_max = 1e8`` sits far above the operating level of this loop (trace(P) is
   ~3e4 at tau = 120 s and ~2e5 at tau = 20 s with the dither on), so the guard never touches
   the paper's schedule and acts only on genuine wind-up.
-* A non-finite regressor or output is refused up front (ValueError), never propagated.
+* A non-finite (or complex) regressor or output is refused up front (ValueError), never
+  propagated; data so large that the recursion itself overflows (``|phi|^2 p0`` beyond the
+  floating-point range, e.g. regressors of 1e160) leave a non-finite ``theta`` or ``P``, which is
+  refused as well (ValueError naming ``Phi`` and ``y``): rescale the data.
 """
 
 from __future__ import annotations
@@ -66,8 +69,9 @@ class ForgettingSchedule:
         Sampling period [s].  None (the default) means "the loop's": a
         :class:`~fdi_repro.schemes.paper.config.DiagnosisConfig` fills in the sampling period of the
         loop it diagnoses, so it is given once (in :class:`~fdi_repro.loop.simulation.LoopConfig`);
-        used on its own (:func:`rls`, :class:`RecursiveLeastSquares`) an unset period is the paper's
-        1/3 s.
+        :func:`rls` and :class:`RecursiveLeastSquares` take it as their ``Ts`` argument.  Every
+        conversion of the times to samples (:attr:`period`, :meth:`tau`, :meth:`lam`,
+        :attr:`startup_steps`, ...) refuses an unset period (ValueError): there is no default.
     tau_s, tau_n, tau_f, beta : float
         Memory horizons and decay constant [s] (paper: 20, 120, 10, 12).
     startup : float
@@ -95,13 +99,20 @@ class ForgettingSchedule:
         if self.recover is not None:
             object.__setattr__(self, "recover", check_positive(self.recover, "recover"))
         for name in ("tau_s", "tau_n", "tau_f"):
-            if getattr(self, name) / self.period <= 1.0:
+            if self.Ts is not None and getattr(self, name) / self.Ts <= 1.0:
                 raise ValueError(f"{name} must exceed one sample (Ts), got {getattr(self, name)!r}")
 
     @property
     def period(self) -> float:
-        """The sampling period in use: ``Ts``, or the paper's 1/3 s when it is unset."""
-        return 1.0 / 3.0 if self.Ts is None else self.Ts
+        """The sampling period ``Ts`` [s]; a ValueError while it is unset (the schedule's times
+        are in seconds, its laws in samples)."""
+        if self.Ts is None:
+            raise ValueError(
+                "Ts is unset: the schedule's times are in seconds, so its laws need the sampling "
+                "period (ForgettingSchedule(Ts=...), .for_period(Ts), or the Ts of rls() and "
+                "RecursiveLeastSquares)"
+            )
+        return self.Ts
 
     def for_period(self, Ts: float) -> ForgettingSchedule:
         """This schedule with the loop's sampling period (a ValueError if ``Ts`` is set and
@@ -175,13 +186,38 @@ class ForgettingSchedule:
         return 1.0 - 1.0 / self.tau(k, k_f)
 
 
-def _forgetting(forgetting) -> ForgettingSchedule | float:
-    if isinstance(forgetting, ForgettingSchedule):
-        return forgetting
-    return check_probability(forgetting, "forgetting", open_high=False)
+def _forgetting(forgetting, Ts) -> ForgettingSchedule | float:
+    """The law of :func:`rls` and :class:`RecursiveLeastSquares`: a schedule with its sampling
+    period (``Ts``, or its own ``Ts``; refused without either), or a constant ``lambda``
+    (``Ts`` is then not needed, but checked when given)."""
+    if Ts is not None:
+        Ts = check_positive(Ts, "Ts")
+    if not isinstance(forgetting, ForgettingSchedule):
+        return check_probability(forgetting, "forgetting", open_high=False)
+    if Ts is not None:
+        return forgetting.for_period(Ts)
+    if forgetting.Ts is None:
+        raise ValueError(
+            "Ts is required: the forgetting schedule's times are in seconds (give Ts, the "
+            "sampling period [s], or ForgettingSchedule(Ts=...))"
+        )
+    return forgetting
 
 
-@dataclass(frozen=True)
+def _check_finite_state(theta: np.ndarray, P: np.ndarray) -> None:
+    """Refuse a recursion that overflowed: a non-finite ``theta`` or ``P`` (the inputs were
+    finite, so the data are too large for floating point)."""
+    bad = ~(
+        np.isfinite(theta).all(axis=tuple(range(1, theta.ndim))) & np.isfinite(P).all(axis=(1, 2))
+    )
+    if bad.any():
+        raise ValueError(
+            f"Phi and y overflow the recursion in run(s) {np.flatnonzero(bad).tolist()} "
+            "(non-finite theta or P): rescale the regressors and outputs"
+        )
+
+
+@dataclass(frozen=True, eq=False)
 class RLSResult:
     """Whole-record RLS estimates.
 
@@ -199,6 +235,13 @@ class RLSResult:
     tau : ndarray, shape (N, K)
         Memory horizon [samples] the schedule asked for at each sample (``1 / (1 - lambda)``
         for a constant ``lambda``), as recorded by the estimator.
+
+    Notes
+    -----
+    Equality is identity (``eq=False``), as for the package's other containers of arrays
+    (:class:`~fdi_repro.detect.pca.PCAModel`, the isolation results): the arrays are writable,
+    so a value equality would change with them, and element-wise comparison has no single
+    truth value; compare the arrays (``np.array_equal``) when that is what is meant.
     """
 
     theta: np.ndarray
@@ -208,6 +251,11 @@ class RLSResult:
     tau: np.ndarray
 
 
+#: The schedule's arguments passed with a constant ``lambda``: never read (the kernels return
+#: the constant before they look at the schedule), the paper's values at its 1/3 s.
+_CONSTANT_LAW_ARGS = (1.0 / 3.0, 20.0, 120.0, 10.0, 12.0, 120, -1)
+
+
 def _schedule_args(
     f: ForgettingSchedule | float,
 ) -> tuple[float, float, float, float, float, float, int, int]:
@@ -215,8 +263,7 @@ def _schedule_args(
     ``const_lam = 0`` selects the schedule."""
     if isinstance(f, ForgettingSchedule):
         return (0.0,) + f.kernel_args()
-    d = ForgettingSchedule()
-    return (float(f),) + d.kernel_args()
+    return (float(f),) + _CONSTANT_LAW_ARGS
 
 
 class RecursiveLeastSquares:
@@ -245,6 +292,9 @@ class RecursiveLeastSquares:
         Wind-up guard level for ``trace(P)`` (default 1e8, see the module docstring).
     k0 : int
         Index of the first sample to be processed.
+    Ts : float, optional
+        Sampling period [s] of a schedule whose ``Ts`` is unset (required then: the schedule's
+        times are in seconds); not needed with a constant ``lambda``.
 
     Attributes
     ----------
@@ -269,10 +319,11 @@ class RecursiveLeastSquares:
         p0: float = 1e3,
         trace_max: float | None = None,
         k0: int = 0,
+        Ts: float | None = None,
     ):
         m = check_int(n_params, "n_params", minimum=1)
         n = check_int(n_runs, "n_runs", minimum=1)
-        self.forgetting = _forgetting(forgetting)
+        self.forgetting = _forgetting(forgetting, Ts)
         p0 = check_positive(p0, "p0")
         self.trace_max = check_positive(1e8 if trace_max is None else trace_max, "trace_max")
         if p0 * m > self.trace_max:
@@ -333,6 +384,12 @@ class RecursiveLeastSquares:
             Regressors ``phi(k)``.
         y : array_like, shape (N,)
             Outputs ``y(k)``.
+
+        Raises
+        ------
+        ValueError
+            On bad input, or when the update overflows (non-finite ``theta`` or ``P``: data too
+            large for floating point); the state is then left as it was before the call.
         """
         n, m = self.theta.shape
         phi = as_finite_array(phi, "phi")
@@ -350,6 +407,7 @@ class RecursiveLeastSquares:
             lam = 1.0 - 1.0 / self.tau
         used = np.empty(n)
         guarded = np.empty(n, dtype=bool)
+        before = (self.theta.copy(), self.P.copy())
         _rls.rls_rows(
             self.theta,
             self.P,
@@ -360,6 +418,11 @@ class RecursiveLeastSquares:
             used,
             guarded,
         )
+        try:
+            _check_finite_state(self.theta, self.P)
+        except ValueError:
+            self.theta[:], self.P[:] = before
+            raise
         self.lam = used
         self.guarded = guarded
         self.k += 1
@@ -375,6 +438,7 @@ def rls(
     p0: float = 1e3,
     trace_max: float | None = None,
     detections=None,
+    Ts: float | None = None,
 ) -> RLSResult:
     """Run RLS over whole records (batched, compiled); the update of :class:`RecursiveLeastSquares`.
 
@@ -395,10 +459,19 @@ def rls(
         run, ints of shape (N,) (negative = none), or a bool mask of shape (N, K) with True at
         every ``k_f`` (several detections per run).  ``k_f`` is the first sample processed with
         the post-fault law (the on-line loop's onset at sample ``k`` gives ``k_f = k + 1``).
+    Ts : float, optional
+        Sampling period [s] of a schedule whose ``Ts`` is unset (required then: the schedule's
+        times are in seconds); not needed with a constant ``lambda``.
 
     Returns
     -------
     RLSResult
+
+    Raises
+    ------
+    ValueError
+        On bad input (the message names the argument), without ``Ts`` for a schedule that has
+        none, and when the recursion overflows (non-finite ``theta`` or ``P``: rescale the data).
     """
     Phi = as_finite_array(Phi, "Phi", ndim=(2, 3))
     y = as_finite_array(y, "y", ndim=(1, 2))
@@ -412,7 +485,7 @@ def rls(
     start = check_int(start, "start", minimum=0)
     if K - start < 1:
         raise ValueError(f"y is too short: {K} samples with start = {start}")
-    f = _forgetting(forgetting)
+    f = _forgetting(forgetting, Ts)
     p0 = check_positive(p0, "p0")
     trace_max = check_positive(1e8 if trace_max is None else trace_max, "trace_max")
     if p0 * m > trace_max:
@@ -456,4 +529,5 @@ def rls(
         guarded,
         P,
     )
+    _check_finite_state(theta, P)
     return RLSResult(theta=theta, lam=lam, P=P, guarded=guarded, tau=tau)

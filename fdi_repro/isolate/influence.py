@@ -492,6 +492,7 @@ def rls_steady_influence(
         start=order.start,
         p0=p0,
         detections=np.full(rec.y.shape[0], kf, dtype=np.int64),
+        Ts=base.Ts,
     )
     k1 = kf + int(round(st / base.Ts))
     mean = est.theta[:, k1:].mean(axis=1).reshape(len(cfgs), len(seeds), -1).mean(axis=1)
