@@ -375,8 +375,14 @@ def test_window_equal_to_the_record_and_shapes():
     model = fit_pca(np.random.default_rng(23).standard_normal((50, 3)), n_components=2)
     cd, _ = centroid_statistic(model, np.zeros((4, 3)), 4)
     assert cd.shape == (4,)
-    with pytest.raises(ValueError, match=_msg("scores must have shape (..., K, a), got (3,)")):
-        window_centroids(np.ones(3), 2)
+    for bad in (np.ones(3), np.zeros((20, 0)), np.zeros((3, 20, 0))):  # no time axis, a = 0
+        with pytest.raises(
+            ValueError,
+            match=_msg(f"scores must have shape (..., K, a) with a >= 1, got {bad.shape}"),
+        ):
+            window_centroids(bad, 2)
+    # a batch of no runs is not an error: no centroids
+    assert window_centroids(np.zeros((0, 20, 2)), 5)[0].shape == (0, 20, 2)
     with pytest.raises(
         ValueError, match=_msg("L = 21 is longer than the data (K = 20 samples in theta)")
     ):
@@ -464,3 +470,49 @@ def test_reset_restarts_the_ring_bit_for_bit(setup):
     ref1, _ = centroid_statistic(model, theta[1], L)
     np.testing.assert_array_equal(cd[0], ref0)
     np.testing.assert_array_equal(cd[1], ref1[33:])
+
+
+# ---------------------------------------------------------------------- bad input (issue 16)
+
+
+def test_an_argument_checked_again_downstream_is_reported_first():
+    """alarm_sequence checks rearm before valid (latch would check rearm again, but only after
+    the valid mask has been refused): the first bad argument is the one named."""
+    with pytest.raises(ValueError, match=_msg("rearm must be >= 1, got 0")):
+        alarm_sequence(np.ones(6), 1.0, valid=np.ones(4, bool), rearm=0)
+    with pytest.raises(ValueError, match=_msg("valid must broadcast to cd's shape (6,)")):
+        alarm_sequence(np.ones(6), 1.0, valid=np.ones(4, bool), rearm=1)
+
+
+def test_complex_scores_and_estimates_are_refused(setup):
+    model, sample, _ = setup
+    text = "{} must be real numeric array-like (got complex values (complex128))"
+    with pytest.raises(ValueError, match=_msg(text.format("scores"))):
+        window_centroids(np.ones((20, 2)) + 0j, 5)
+    with pytest.raises(ValueError, match=_msg(text.format("theta"))):
+        centroid_statistic(model, sample((20,), np.random.default_rng(27)) + 1j, 5)
+    with pytest.raises(ValueError, match=_msg(text.format("cd"))):
+        alarm_sequence(np.ones(6) * 1j, 1.0)
+    det = WindowDetector(model, 1.0, window=5)
+    with pytest.raises(ValueError, match=_msg(text.format("theta"))):
+        det.step(sample((1,), np.random.default_rng(28)) + 1j)
+    assert det.count.tolist() == [0]  # nothing pushed
+
+
+def test_the_window_count_is_the_pushes_since_empty_capped_at_L(setup):
+    """The detector's window count (which gates cd) is the window step's own push counter:
+    it rises by one per active sample up to L, stays at L, restarts from 0 after a reset."""
+    model, sample, _ = setup
+    L = 4
+    det = WindowDetector(model, 1e9, window=L, n_runs=2)
+    theta = sample((2, 12), np.random.default_rng(29))
+    counts, cds = [], []
+    for k in range(12):
+        if k == 7:
+            det.reset(np.array([True, False]))
+        cd, _, _ = det.step(theta[:, k], np.array([True, k % 2 == 0]))
+        counts.append(det.count.tolist())
+        cds.append(cd.tolist())
+    assert [c[0] for c in counts] == [1, 2, 3, 4, 4, 4, 4, 1, 2, 3, 4, 4]
+    assert [c[1] for c in counts] == [1, 1, 2, 2, 3, 3, 4, 4, 4, 4, 4, 4]
+    assert [cd[0] > 0 for cd in cds] == [c[0] == L for c in counts]

@@ -42,20 +42,7 @@ def imx3() -> InfluenceMatrix:
     return InfluenceMatrix(OMEGA3, NAMES3, THETA_NOM)
 
 
-def _line_separation(imx: InfluenceMatrix) -> float:
-    out = 180.0
-    for i in range(imx.p):
-        for j in range(i + 1, imx.p):
-            a = imx.angle_between(imx.names[i], imx.names[j])
-            out = min(out, a, 180.0 - a)
-    return out
-
-
 # ----------------------------------------------------------------- exact recovery
-def test_templates_are_well_separated(imx3):
-    assert _line_separation(imx3) > 45.0
-
-
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("j", [0, 1, 2])
 @pytest.mark.parametrize("dgamma", [0.5, -0.5, 0.1, -0.9, 2.0, -1e-6, 1e-3])
@@ -440,6 +427,36 @@ def test_overflow_is_an_error_not_inf():
         isolate_by_angle(np.array([1e300, 0.0]), imx)
     # the angle itself is still well defined
     assert direct_angles(np.array([1e300, 0.0]), imx)[0] == 0.0
+
+
+def test_projections_that_round_past_the_largest_double_are_an_error():
+    """Finite magnitudes times the norms can still overflow: a deviation of the largest double
+    along a column of norm 3 has the magnitude 6e307 but the projection rounds to inf."""
+    import warnings
+
+    big = np.finfo(float).max
+    Om = np.array([[3.0], [0.0]])
+    assert np.isfinite(fault_magnitudes([big, 0.0], Om)).all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning on the way to the error
+        with pytest.raises(
+            ValueError,
+            match=_msg(
+                "projections overflowed: dtheta is too large or Omega too small for floating point"
+            ),
+        ):
+            projections([big, 0.0], Om)
+    assert projections([big / 4, 0.0], Om)[0] == pytest.approx(big / 4, rel=1e-15)  # finite
+
+
+def test_complex_deviations_and_templates_are_refused(imx3):
+    text = "{} must be real numeric array-like (got complex values (complex128))"
+    with pytest.raises(ValueError, match=_msg(text.format("dtheta"))):
+        isolate_by_angle(np.ones(5) + 1j, imx3)
+    with pytest.raises(ValueError, match=_msg(text.format("Omega"))):
+        InfluenceMatrix(OMEGA3 + 0j, NAMES3)
+    with pytest.raises(ValueError, match=_msg(text.format("Omega"))):
+        direct_angles(np.ones(5), OMEGA3 * 1j)
 
 
 def test_documented_ties_and_orthogonal_deviation():

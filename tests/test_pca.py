@@ -668,3 +668,72 @@ def test_q_limit_window_default_gain_is_one():
     model = _hand_model()
     series = rng.standard_normal((5000, 4))
     assert q_limit_window(model, series, 5, 0.05) == q_limit_window(model, series, 5, 0.05, 1.0)
+
+
+# ---------------------------------------------------------------------- bad input (issue 16)
+
+
+def test_an_argument_checked_again_downstream_is_reported_first():
+    """Each function checks its own arguments, in order, before calling what would check them
+    again: the first bad argument is the one named, with its own message."""
+    rng = np.random.default_rng(15)
+    # 3 samples of 5 parameters: n_components = 0 would otherwise reach the zero eigenvalues
+    with pytest.raises(ValueError, match=_msg("n_components must be >= 1, got 0")):
+        fit_pca(rng.standard_normal((3, 5)), n_components=0)
+    model, series = _hand_model(), rng.standard_normal((200, 4))
+    # t2_limit_window: L before alpha (window_variance_factors would check L after it)
+    with pytest.raises(ValueError, match=_msg("L must be >= 1, got 0")):
+        t2_limit_window(model, series, 0, 2.0)
+    # q_limit_window: L before the residual space (a model with a = m)
+    full = _hand_model(eig=(2.0, 1.0), a=2)
+    with pytest.raises(ValueError, match=_msg("L must be >= 1, got 0")):
+        q_limit_window(full, series[:, :2], 0, 0.01)
+
+
+def test_fit_pca_refuses_data_beyond_the_floating_point_range():
+    rng = np.random.default_rng(16)
+    theta = rng.standard_normal((50, 4))
+    with pytest.raises(
+        ValueError,
+        match=_msg(
+            "theta is too large for floating point: the mean or standard deviation of "
+            "column(s) [0, 1, 2, 3] overflows; rescale theta"
+        ),
+    ):
+        fit_pca(theta * 1e300)
+    big = theta.copy()
+    big[:, 2] *= 1e200
+    with pytest.raises(ValueError, match=r"column\(s\) \[2\] overflows"):
+        fit_pca(big)
+    with pytest.raises(
+        ValueError,
+        match=_msg(
+            "theta is too small for floating point: the variance of column(s) [0, 1, 2, 3] "
+            "underflows to 0 although they vary; rescale theta"
+        ),
+    ):
+        fit_pca(theta * 1e-300)
+    # standardisation is scale-free: large and small data within the range fit the same model
+    ref = fit_pca(theta, n_components=2)
+    for f in (1e150, 1e-150):
+        m = fit_pca(theta * f, n_components=2)
+        np.testing.assert_allclose(m.eigenvalues, ref.eigenvalues, rtol=1e-12)
+        np.testing.assert_allclose(m.eigenvectors, ref.eigenvectors, atol=1e-12)
+
+
+def test_complex_values_are_refused_not_cast():
+    rng = np.random.default_rng(17)
+    text = "{} must be real numeric array-like (got complex values (complex128))"
+    with pytest.raises(ValueError, match=_msg(text.format("theta"))):
+        fit_pca(rng.standard_normal((50, 4)) + 1j)
+    model = _hand_model()
+    with pytest.raises(ValueError, match=_msg(text.format("theta"))):
+        model.t2(np.ones(4) + 0j)
+    with pytest.raises(ValueError, match=_msg(text.format("scores"))):
+        model.t2_from_scores(np.ones(2) * 1j)
+    with pytest.raises(ValueError, match=_msg(text.format("eigenvalues"))):
+        q_limit_jackson_mudholkar(np.array([3.0, 1.0, 0.5]) + 0j, 1, 0.01)
+    with pytest.raises(ValueError, match=_msg(text.format("eigenvalues"))):
+        select_n_components(np.array([3.0, 1.0]) + 0j)
+    with pytest.raises(ValueError, match=_msg(text.format("series"))):
+        window_variance_factors(rng.standard_normal((50, 2)) + 1j, 3)

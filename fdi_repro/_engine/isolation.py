@@ -27,7 +27,7 @@ _HUGE = 1e280
 
 
 @_kernel()
-def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True):
+def _isolate_row(d, unit, norms, weight, active, an_out, fm_out, angles):
     """Angles, eq. (12) magnitudes and the single-fault decision for one deviation ``d`` (m,).
 
     an_out (p,): direct angles [deg] between ``d`` and each unit column of ``unit`` (m, p):
@@ -36,9 +36,9 @@ def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True)
     |Omega_j|^2`` from the unit projection.  The decision is the largest ``weight_j |Omega_hat_j^T
     d|`` (``weight = 1``: eq. (14), the same decision as the minimum direct/indirect angle;
     ties to the lowest column; sign +1 for a non-negative projection).  Returns ``(index, sign,
-    angle, magnitude)``, or ``(-1, 0, 90, 0)`` when not ``active`` or ``d = 0``.  ``u`` (m,) is
-    scratch space.  ``angles=False`` skips the trigonometry (``an_out`` and the returned angle
-    are NaN): the decision and the magnitudes only.
+    angle, magnitude)``, or ``(-1, 0, 90, 0)`` when not ``active`` or ``d = 0``.
+    ``angles=False`` skips the trigonometry (``an_out`` and the returned angle are NaN): the
+    decision and the magnitudes only.
     """
     m, p = unit.shape
     n2 = 0.0
@@ -81,9 +81,9 @@ def _isolate_row(d, unit, norms, weight, active, u, an_out, fm_out, angles=True)
                 dm = 0.0
                 dp = 0.0
                 for b in range(m):
-                    u[b] = d[b] * inv_n
-                    dm += (u[b] - unit[b, j]) ** 2
-                    dp += (u[b] + unit[b, j]) ** 2
+                    ub = d[b] * inv_n  # the unit deviation
+                    dm += (ub - unit[b, j]) ** 2
+                    dp += (ub + unit[b, j]) ** 2
                 ang = 2.0 * math.atan2(math.sqrt(dm), math.sqrt(dp))
             else:
                 ang = math.acos(cs)
@@ -115,20 +115,16 @@ def isolate_rows(
     angle_out: FloatArray,
     mag_out: FloatArray,
 ) -> None:
-    """:func:`_isolate_row` for ``B`` rows of ``D`` (B, m) (the functions of isolation.py),
-    in blocks of rows (one scratch vector per block, not per row)."""
-    B, m = D.shape
-    nblk = (B + 1023) // 1024
-    for blk in prange(nblk):
-        u = np.empty(m)
-        for i in range(blk * 1024, min(B, (blk + 1) * 1024)):
-            idx, sg, ang, mag = _isolate_row(
-                D[i], unit, norms, weight, active[i], u, an_out[i], fm_out[i], angles
-            )
-            index_out[i] = idx
-            sign_out[i] = sg
-            angle_out[i] = ang
-            mag_out[i] = mag
+    """:func:`_isolate_row` for each of the ``B`` rows of ``D`` (B, m) (the functions of
+    isolate/influence_matrix.py), rows in parallel: each row is written by one iteration only."""
+    for i in prange(D.shape[0]):
+        idx, sg, ang, mag = _isolate_row(
+            D[i], unit, norms, weight, active[i], an_out[i], fm_out[i], angles
+        )
+        index_out[i] = idx
+        sign_out[i] = sg
+        angle_out[i] = ang
+        mag_out[i] = mag
 
 
 @_kernel(parallel=True)
@@ -168,7 +164,6 @@ def isolate_series(
         acc = np.zeros(m)
         dv = np.empty(m)
         d = np.empty(m2)
-        u = np.empty(m2)
         an_tmp = np.empty(unit.shape[1])
         fm_tmp = np.empty(unit.shape[1])
         cnt = -1
@@ -218,13 +213,12 @@ def isolate_series(
                     norms,
                     weight,
                     active[i, k],
-                    u,
                     an_out[i, k - record_from],
                     fm_out[i, k - record_from],
                     True,
                 )
             else:
                 idx, sg, ang, mag = _isolate_row(
-                    d, unit, norms, weight, active[i, k], u, an_tmp, fm_tmp, False
+                    d, unit, norms, weight, active[i, k], an_tmp, fm_tmp, False
                 )
             fi_out[i, k] = sg * (idx + 1) if idx >= 0 else 0

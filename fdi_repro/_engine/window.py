@@ -145,7 +145,6 @@ def detector_rows(
     sums: FloatArray,
     pos: IntArray,
     count: IntArray,
-    pushes: IntArray,
     armed: BoolArray,
     below: IntArray,
     cd_out: FloatArray,
@@ -154,9 +153,10 @@ def detector_rows(
 ) -> None:
     """One step of the sliding-window detector for ``N`` rows (detection.WindowDetector).
 
-    ring : (N, L, a) scores and sums (N, a) their running sums (:func:`_window_step`); pos,
-    count, pushes, below : (N,) int64; armed : (N,) bool; updated in place for active rows
-    (inactive rows are frozen and output 0 / False).
+    ring : (N, L, a) scores and sums (N, a) their running sums (:func:`_window_step`); pos
+    (the next ring slot), count (pushes since the window was empty, capped at ``L``: the
+    window step's count), below : (N,) int64; armed : (N,) bool; updated in place for active
+    rows (inactive rows are frozen and output 0 / False).
     """
     N, L, a = ring.shape
     m = theta.shape[1]
@@ -170,9 +170,8 @@ def detector_rows(
             onset_out[i] = False
             continue
         _standardize_project(theta[i], mean, inv_scale, P, x, s)
-        pushes[i] = _window_step(ring[i], sums[i], pos[i], pushes[i], s, c)
+        count[i] = _window_step(ring[i], sums[i], pos[i], count[i], s, c)
         pos[i] = pos[i] + 1 if pos[i] + 1 < L else 0
-        count[i] = min(count[i] + 1, L)
         full = count[i] == L
         cd = 0.0
         if full:

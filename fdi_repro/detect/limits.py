@@ -20,7 +20,13 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from .._validate import as_finite_array, check_int, check_positive, check_probability
+from .._validate import (
+    as_finite_array,
+    as_real_array,
+    check_int,
+    check_positive,
+    check_probability,
+)
 from .pca import PCAModel
 
 __all__ = [
@@ -281,7 +287,7 @@ def q_limit_jackson_mudholkar(eigenvalues, a: int, alpha: float, gain: float = 1
     alpha : float in (0, 1)
     gain : float > 0
     """
-    lam = np.asarray(eigenvalues, dtype=float)
+    lam = as_real_array(eigenvalues, "eigenvalues")
     if lam.ndim != 1 or np.any(~np.isfinite(lam)) or np.any(lam < 0):
         raise ValueError("eigenvalues must be a finite, non-negative 1-D array")
     a = check_int(a, "a", minimum=1)
@@ -335,10 +341,10 @@ def window_variance_factors(series: ArrayLike, L: int) -> np.ndarray:
     return np.clip(acc / L, 1e-12, 1.0)
 
 
-def _satterthwaite(weights: np.ndarray, alpha: float) -> float:
+def _satterthwaite(w: np.ndarray, alpha: float) -> float:
     """Upper-alpha quantile of ``sum_i w_i chi2_1`` by Satterthwaite's ``g chi2_h`` match of the
-    first two moments (``g = sum w^2 / sum w``, ``h = (sum w)^2 / sum w^2``)."""
-    w = np.asarray(weights, dtype=float)
+    first two moments (``g = sum w^2 / sum w``, ``h = (sum w)^2 / sum w^2``); ``w`` the float
+    window factors of :func:`window_variance_factors`."""
     g = float(np.sum(w * w) / np.sum(w))
     h = float(np.sum(w) ** 2 / np.sum(w * w))
     return g * float(stats.chi2.ppf(1.0 - alpha, h))

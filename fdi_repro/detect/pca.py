@@ -33,7 +33,8 @@ _EPS = np.finfo(float).eps
 
 
 def _readonly(x: np.ndarray) -> np.ndarray:
-    arr = np.array(x, dtype=float, copy=True)
+    """A read-only copy of a float array (every caller's comes from ``as_finite_array``)."""
+    arr = x.copy()
     arr.setflags(write=False)
     return arr
 
@@ -258,8 +259,10 @@ def fit_pca(theta: ArrayLike, n_components: int | None = None, variance: float =
     Raises
     ------
     ValueError
-        On NaN/inf, too few samples, a constant parameter (zero standard deviation makes the
-        scaling of eq. (4) singular) or an invalid ``n_components``/``variance``.
+        On NaN/inf or complex values, too few samples, a constant parameter (zero standard
+        deviation makes the scaling of eq. (4) singular), data whose mean or standard deviation
+        overflows or whose variance underflows (rescale them), or an invalid
+        ``n_components``/``variance``.
 
     Notes
     -----
@@ -276,8 +279,21 @@ def fit_pca(theta: ArrayLike, n_components: int | None = None, variance: float =
         raise ValueError("theta needs at least one parameter (column), got 0")
     v = check_probability(variance, "variance", open_high=False)
 
-    mean = arr.mean(axis=0)
-    scale = arr.std(axis=0, ddof=1)
+    with np.errstate(over="ignore", under="ignore"):  # refused below, by name
+        mean = arr.mean(axis=0)
+        scale = arr.std(axis=0, ddof=1)
+    if not np.all(np.isfinite(scale) & np.isfinite(mean)):
+        cols = np.flatnonzero(~(np.isfinite(scale) & np.isfinite(mean))).tolist()
+        raise ValueError(
+            f"theta is too large for floating point: the mean or standard deviation of "
+            f"column(s) {cols} overflows; rescale theta"
+        )
+    tiny = (scale == 0) & (np.ptp(arr, axis=0) > 0)
+    if np.any(tiny):
+        raise ValueError(
+            f"theta is too small for floating point: the variance of column(s) "
+            f"{np.flatnonzero(tiny).tolist()} underflows to 0 although they vary; rescale theta"
+        )
     const = (scale == 0) | (scale <= 1e3 * _EPS * np.abs(mean))
     if np.any(const):
         cols = np.flatnonzero(const).tolist()
@@ -290,11 +306,10 @@ def fit_pca(theta: ArrayLike, n_components: int | None = None, variance: float =
     eig = np.zeros(m)
     eig[: sv.shape[0]] = sv**2 / (n - 1)
     vec = vt.T.copy()
-    # deterministic signs: largest-|.| entry of every column positive (first on ties)
+    # deterministic signs: largest-|.| entry of every column positive (first on ties); that
+    # entry of a unit column is never 0, so its sign is +-1
     idx = np.argmax(np.abs(vec), axis=0)
-    signs = np.sign(vec[idx, np.arange(m)])
-    signs[signs == 0] = 1.0
-    vec *= signs
+    vec *= np.sign(vec[idx, np.arange(m)])
 
     if n_components is None:
         a = select_n_components(eig, v)

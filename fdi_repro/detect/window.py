@@ -22,11 +22,13 @@ give the same numbers bit for bit.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .._engine import window as _window
-from .._validate import as_finite_array, check_int, check_positive
+from .._validate import as_finite_array, as_real_array, check_int, check_positive
 from .pca import PCAModel
 
 __all__ = [
@@ -72,8 +74,8 @@ def window_centroids(scores: ArrayLike, L: int) -> tuple[np.ndarray, np.ndarray]
     :class:`WindowDetector` computes when fed the same scores from sample 0, bit for bit.
     """
     arr = as_finite_array(scores, "scores")
-    if arr.ndim < 2:
-        raise ValueError(f"scores must have shape (..., K, a), got {arr.shape}")
+    if arr.ndim < 2 or arr.shape[-1] < 1:
+        raise ValueError(f"scores must have shape (..., K, a) with a >= 1, got {arr.shape}")
     L = _check_window(L)
     K = arr.shape[-2]
     if L > K:
@@ -191,15 +193,15 @@ def latch(exceed: ArrayLike, counted: ArrayLike, rearm: int = 1) -> np.ndarray:
     except ValueError:
         raise ValueError(f"counted must broadcast to exceed's shape {ex.shape}") from None
     rearm = check_int(rearm, "rearm", minimum=1)
-    K = ex.shape[-1]
-    onset = np.zeros((ex.size // K, K) if K else (0, 0), dtype=bool)
+    rows = (math.prod(ex.shape[:-1]), ex.shape[-1])
+    onset = np.zeros(ex.shape, dtype=bool)
     _window.alarm_series(
-        np.ascontiguousarray(ex.reshape(onset.shape)),
-        np.ascontiguousarray(ok.reshape(onset.shape)),
+        np.ascontiguousarray(ex.reshape(rows)),
+        np.ascontiguousarray(ok.reshape(rows)),
         rearm,
-        onset,
+        onset.reshape(rows),  # a view: the kernel writes into onset
     )
-    return onset.reshape(ex.shape)
+    return onset
 
 
 class WindowDetector:
@@ -256,7 +258,6 @@ class WindowDetector:
         self._inv_lam = 1.0 / model.eigenvalues[:a]
         self._ring = np.zeros((self._N, self._L, a))
         self._sums = np.zeros((self._N, a))
-        self._pushes = np.zeros(self._N, dtype=np.int64)
         self._pos = np.zeros(self._N, dtype=np.int64)
         self._count = np.zeros(self._N, dtype=np.int64)
         self._armed = np.ones(self._N, dtype=bool)
@@ -311,9 +312,8 @@ class WindowDetector:
             latch is kept, so a fault still present when the window refills gives no new onset.
         """
         sel = self._check_mask(mask, "mask")
-        self._ring[sel] = 0.0
-        self._sums[sel] = 0.0
-        self._pushes[sel] = 0
+        # an empty window refills from slot 0, and its first full window (slot L - 1) sums the
+        # ring afresh: the old ring and sums are never read again, so they are left as they are
         self._pos[sel] = 0
         self._count[sel] = 0
         if not keep_alarm:
@@ -354,7 +354,7 @@ class WindowDetector:
         onset : ndarray of bool, shape (N,)
             Detection instants (rising edge with latching/re-arming, see class notes).
         """
-        arr = np.asarray(theta, dtype=float)
+        arr = as_real_array(theta, "theta")
         m = self._model.n_features
         if arr.shape != (self._N, m):
             raise ValueError(f"theta must have shape ({self._N}, {m}), got {arr.shape}")
@@ -378,7 +378,6 @@ class WindowDetector:
             self._sums,
             self._pos,
             self._count,
-            self._pushes,
             self._armed,
             self._below,
             cd,

@@ -94,7 +94,7 @@ UNKNOWN = 99
 
 # --------------------------------------------------------------------------- helpers
 def _readonly(a: np.ndarray) -> np.ndarray:
-    a = np.array(a, copy=True)
+    a = a.copy()
     a.setflags(write=False)
     return a
 
@@ -103,8 +103,7 @@ def _robust_norm(x: np.ndarray, axis: int) -> np.ndarray:
     """Euclidean norm along ``axis`` without overflow/underflow (scaled by max |x|)."""
     s = np.max(np.abs(x), axis=axis, keepdims=True)
     safe = np.where(s > 0, s, 1.0)
-    n = np.squeeze(s, axis=axis) * np.linalg.norm(x / safe, axis=axis)
-    return n
+    return np.squeeze(s, axis=axis) * np.linalg.norm(x / safe, axis=axis)
 
 
 def _omega_array(Omega: InfluenceMatrix | ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -499,7 +498,8 @@ def projections(dtheta: ArrayLike, Omega: InfluenceMatrix | ArrayLike) -> np.nda
     """
     _, U, norms = _omega_array(Omega)
     D = _check_dtheta(dtheta, U.shape[0])
-    P = _isolate(D, U, norms, np.zeros((), bool))[1] * norms
+    with np.errstate(over="ignore"):  # |dtheta| near 1.8e308: refused by name just below
+        P = _isolate(D, U, norms, np.zeros((), bool))[1] * norms
     return _check_finite_result(P, "projections")
 
 
