@@ -105,13 +105,25 @@ def test_bad_arguments_exit_nonzero_with_one_line(argv, needle, tmp_path):
     assert "Traceback" not in err and len(err.splitlines()) == 1 and needle in err
 
 
-def test_reproduce_with_the_structured_scheme(tmp_path):
+def test_reproduce_with_the_structured_scheme(tmp_path, monkeypatch):
     """`reproduce --scheme structured`: F1a and F1b isolated by the structured scheme, the
     files written, the numbers those of run_structured on the same records."""
     import json as _json
 
-    from fdi_repro.cli import main
+    import numpy as np
 
+    from fdi_repro.cli import main
+    from fdi_repro.schemes import structured
+
+    seen = []  # what run_structured was given and returned during the command
+
+    def spy(record, model, *args, **kwargs):
+        res = real(record, model, *args, **kwargs)
+        seen.append((record, res))
+        return res
+
+    real = structured.run_structured
+    monkeypatch.setattr(structured, "run_structured", spy)
     assert main(["reproduce", "--scheme", "structured", "--out", str(tmp_path)]) == 0
     for name in (
         "results_structured.json",
@@ -124,4 +136,10 @@ def test_reproduce_with_the_structured_scheme(tmp_path):
     assert res["runs"]["F1a"]["label_120s"] == "R+" and res["runs"]["F1b"]["label_120s"] == "R-"
     assert 0.3 < res["runs"]["F1a"]["magnitude"] < 0.7
     table = (tmp_path / "comparison_structured.md").read_text()
-    assert "| F1a | detection delay | 30 s |" in table
+    (rec, out) = seen[0]
+    for i, name in enumerate(("F1a", "F1b")):
+        kf = rec.configs[i].fault_step(rec.configs[i].faults[0])
+        delay = (np.flatnonzero(out.onset[i, kf:])[0]) * rec.Ts  # first onset after the fault
+        assert res["runs"][name]["detection_delay_s"] == pytest.approx(delay)
+        (row,) = [r for r in table.splitlines() if r.startswith(f"| {name} | detection delay |")]
+        assert row.endswith(f" | {delay:.1f} s |"), row  # the last column: the scheme's delay

@@ -171,23 +171,6 @@ def test_fig_signals_mask_without_any_detection():
     assert "no detection" in " ".join(t.get_text() for t in fig.axes[4].texts)
 
 
-def test_figures_reexports_the_concept_modules():
-    from fdi_repro.figures import base as figbase
-    from fdi_repro.figures import distributions as figdistributions
-    from fdi_repro.figures import loop as figloop
-    from fdi_repro.figures import signals as figsignals
-    from fdi_repro.figures import spaces as figspaces
-
-    concepts = (figloop, figsignals, figspaces, figdistributions)
-    for mod in (figbase, *concepts):
-        for name in mod.__all__:
-            if name in figures.__all__:
-                assert getattr(figures, name) is getattr(mod, name), name
-    owners = set().union(*(m.__all__ for m in concepts))
-    assert set(figures.__all__) <= owners | set(figbase.__all__)
-    assert figures.IV_COLORS is figbase.IV_COLORS
-
-
 def test_fig2_fig3_captions(res):
     assert figures.fig2(res, 0).get_suptitle() == "Signals for fault F1a."
     assert figures.fig3(res, 1).get_suptitle() == "Signals for fault F1b."

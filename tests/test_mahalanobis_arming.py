@@ -10,6 +10,7 @@ from scipy import optimize, stats
 from fdi_repro.isolate.influence_matrix import UNKNOWN
 from fdi_repro.isolate.mahalanobis import GaussianTemplates, mahalanobis_glr, mahalanobis_isolation
 from fdi_repro.loop.simulation import LoopConfig, simulate
+from fdi_repro.schemes.paper.diagnosis import run_paper
 from fdi_repro.schemes.settled import run_paper_settled, settled_arm
 from fdi_repro.studies.experiments import setup
 
@@ -93,11 +94,20 @@ def test_settled_arm():
 
 
 def test_settled_arming_removes_the_start_up_alarms():
+    """On fault-free runs whose paper scheme (armed at 40 s) raises its start-up false alarm at
+    the first complete window, arming each run when its estimator has settled leaves no alarm
+    there, nor anywhere before the latest arming (160 s) has had a full window."""
     s = setup()
     rec = simulate(LoopConfig(duration=300.0), list(range(100, 112)))
+    fixed = run_paper(rec, s.nominal, s.imx, s.diagnosis)
     res = run_paper_settled(rec, s.nominal, s.imx, s.diagnosis)
-    first = np.where(res.onset.any(axis=1), np.argmax(res.onset, axis=1), -1)
-    assert np.all((first < 0) | (first * rec.Ts >= 40.0 + 14 / 3))
+    cfg = s.diagnosis
+    first_window = cfg.arm_step(rec.Ts) + cfg.window - 1  # 44.7 s
+    startup_alarm = fixed.onset[:, first_window]
+    assert startup_alarm.sum() >= 2  # the start-up alarms there are to remove (4 of 12 runs)
+    late = int(round(160.0 / rec.Ts)) + cfg.window - 1
+    assert not res.onset[:, :late].any()
+    assert not res.fd[startup_alarm, first_window].any()
     assert res.fi.shape == rec.y.shape
 
 

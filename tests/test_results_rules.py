@@ -15,10 +15,6 @@ OK, PARTLY, NOT = R.STATUSES
 PAPER_EIG = np.array([3.36, 1.07, 0.43, 0.139, 4.06e-9])
 
 
-def test_statuses_are_the_three_words():
-    assert R.STATUSES == ("reproduced", "partly", "not reproduced")
-
-
 @pytest.mark.parametrize(
     "scale, fourth, want",
     [

@@ -89,9 +89,14 @@ def test_without_the_controller_channel_kp_faults_are_missed(model, results):
 
 
 def test_decision_delay_is_one_plant_time_constant(model):
-    pole = np.max(np.abs(np.roots(np.r_[1.0, model.oe.theta[:2]])))
-    assert model.decision_delay == int(np.ceil(-1 / np.log(pole)))
-    assert 10 <= model.decision_delay <= 14
+    """The default delay is one time constant of the plant's slow pole, in samples: that of the
+    physical motor (its state matrix, 3.9 s), not only of the identified model."""
+    loop = LoopConfig()
+    A, _, _ = loop.plant.state_space()
+    tau = -1.0 / np.max(np.linalg.eigvals(A).real)  # [s], the slow mode of eq. (15)
+    assert 3.5 < tau < 4.5
+    assert model.decision_delay == int(np.ceil(tau / loop.Ts))  # 12 samples
+    assert replace(model, config=replace(model.config, decision_delay=5)).decision_delay == 5
 
 
 @pytest.mark.parametrize(
