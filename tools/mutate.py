@@ -1,12 +1,14 @@
 """Mutation testing of the core modules (``make mutate``; a maintainer command, not in CI).
 
-The core is the arithmetic of the scheme and the Python that guards it: ``ident/rls.py``,
-``detect/pca.py`` and ``detect/limits.py``, ``isolate/influence_matrix.py`` and
-``detect/window.py``, and the numba kernels they call (``CORE_KERNELS``, in ``_engine/rls.py``,
-``_engine/window.py`` and ``_engine/isolation.py``).  Each mutant is run against the core's own
-tests (``TEST_FILES``: the modules' test files and ``test_engine.py``, the kernels' own; the
-``slow`` million-sample test and the tests of ``DESELECT`` left out), and the score is printed
-per module.
+What is mutated is one table, ``MUTATED``: one row per module under ``fdi_repro/``, with the test
+files that test it and, for a module of ``_engine/``, the kernels of the core it holds.  Adding
+a module to the run is adding its row.  Today the core is the arithmetic of the scheme and the
+Python that guards it: ``ident/rls.py``, ``detect/pca.py`` and ``detect/limits.py``,
+``isolate/influence_matrix.py`` and ``detect/window.py``, and the numba kernels they call (in
+``_engine/rls.py``, ``_engine/window.py`` and ``_engine/isolation.py``).  Each mutant is run
+against the tests of the table (mutmut runs, of those, the ones that reach the mutated
+function; the ``slow`` million-sample test and the tests of ``DESELECT`` left out), and the
+score is printed per module.
 
 Why a staged copy: mutmut 3 mutates a function by renaming it and dispatching to the original
 or a mutant through a Python "trampoline"; it leaves decorated functions alone, and a compiled
@@ -51,56 +53,67 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 ROOT = Path(__file__).resolve().parent.parent
 WORK = ROOT / "_build" / "mutate"
 EQUIVALENTS = ROOT / "tests" / "mutation_equivalents.md"
 
-#: The core's kernels, per engine module: those the core modules call, and their steps.
-CORE_KERNELS = {
-    "_engine/rls.py": (
-        "_tau",
-        "_phase",
-        "_law_table",
-        "tau_values",
-        "_rls_update",
-        "_lambda",
-        "rls_series",
-        "rls_rows",
+
+class Target(NamedTuple):
+    """A row of :data:`MUTATED`: the test files (under ``tests/``) that test the module, and,
+    for an engine module, the kernels to mutate (their ``@_kernel`` is stripped; the module's
+    other kernels keep it, which tells mutmut to leave them alone)."""
+
+    tests: tuple[str, ...]
+    kernels: tuple[str, ...] = ()
+
+
+#: What is mutated, one row per module under fdi_repro/ (the report follows this order).
+#: ``test_engine.py`` holds the kernels' own tests (step-wise objects == whole records).
+MUTATED = {
+    "ident/rls.py": Target(("test_arx_rls.py", "test_engine.py")),
+    "detect/pca.py": Target(("test_pca.py", "test_detection.py")),
+    "detect/limits.py": Target(("test_pca.py",)),
+    "isolate/influence_matrix.py": Target(("test_isolation.py",)),
+    "detect/window.py": Target(("test_detection.py", "test_engine.py")),
+    "_engine/rls.py": Target(
+        ("test_arx_rls.py", "test_engine.py"),
+        kernels=(
+            "_tau",
+            "_phase",
+            "_law_table",
+            "tau_values",
+            "_rls_update",
+            "_lambda",
+            "rls_series",
+            "rls_rows",
+        ),
     ),
-    "_engine/window.py": (
-        # detect/pca.py
-        "_standardize_project",
-        "scores_series",
-        "_t2",
-        "t2_series",
-        # detect/window.py
-        "_window_step",
-        "centroid_series",
-        "_alarm_update",
-        "detector_rows",
-        "alarm_series",
+    "_engine/window.py": Target(
+        ("test_pca.py", "test_detection.py", "test_engine.py"),
+        # the steps of detect/pca.py, then those of detect/window.py
+        kernels=(
+            "_standardize_project",
+            "scores_series",
+            "_t2",
+            "t2_series",
+            "_window_step",
+            "centroid_series",
+            "_alarm_update",
+            "detector_rows",
+            "alarm_series",
+        ),
     ),
-    "_engine/isolation.py": ("_isolate_row", "isolate_rows"),
+    "_engine/isolation.py": Target(
+        ("test_isolation.py", "test_engine.py"), kernels=("_isolate_row", "isolate_rows")
+    ),
 }
 
-#: The mutated files, under fdi_repro/: the core modules, then the kernels' modules.
-CORE_MODULES = (
-    "ident/rls.py",
-    "detect/pca.py",
-    "detect/limits.py",
-    "isolate/influence_matrix.py",
-    "detect/window.py",
-    *CORE_KERNELS,
-)
-
-TEST_FILES = (
-    "tests/test_arx_rls.py",
-    "tests/test_pca.py",
-    "tests/test_isolation.py",
-    "tests/test_detection.py",
-    "tests/test_engine.py",  # the kernels' own tests (step-wise objects == whole records)
-)
+#: Derived from the table: the mutated files, the kernels per engine module, the test files.
+CORE_MODULES = tuple(MUTATED)
+CORE_KERNELS = {mod: t.kernels for mod, t in MUTATED.items() if t.kernels}
+TEST_FILES = tuple(dict.fromkeys(f"tests/{f}" for t in MUTATED.values() for f in t.tests))
 
 #: Left out: the Monte Carlo table (minutes without the compiler; the pipeline's, not the core's)
 #: and the on-disk cache tests (meaningless with NUMBA_DISABLE_JIT; the stale-cache test even
@@ -224,6 +237,10 @@ def _sync(src: Path, dst: Path, text: str | None = None) -> None:
 
 def stage(fresh: bool) -> None:
     """Copy the package, the tests and pyproject.toml to WORK (a fresh WORK unless resuming)."""
+    named = (*(f"fdi_repro/{m}" for m in MUTATED), *TEST_FILES)
+    missing = [p for p in named if not (ROOT / p).is_file()]
+    if missing:
+        raise SystemExit(f"tools/mutate.py: MUTATED names files that do not exist: {missing}")
     if fresh and WORK.exists():
         shutil.rmtree(WORK)
     WORK.mkdir(parents=True, exist_ok=True)
