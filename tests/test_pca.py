@@ -693,11 +693,14 @@ def test_an_argument_checked_again_downstream_is_reported_first():
 def test_fit_pca_refuses_data_beyond_the_floating_point_range():
     rng = np.random.default_rng(16)
     theta = rng.standard_normal((50, 4))
-    with pytest.raises(
-        ValueError,
-        match=_msg(
-            "theta is too large for floating point: the mean or standard deviation of "
-            "column(s) [0, 1, 2, 3] overflows; rescale theta"
+    with (
+        np.errstate(all="raise"),  # the caller's error settings do not turn it into another error
+        pytest.raises(
+            ValueError,
+            match=_msg(
+                "theta is too large for floating point: the mean or standard deviation of "
+                "column(s) [0, 1, 2, 3] overflows; rescale theta"
+            ),
         ),
     ):
         fit_pca(theta * 1e300)
@@ -705,11 +708,14 @@ def test_fit_pca_refuses_data_beyond_the_floating_point_range():
     big[:, 2] *= 1e200
     with pytest.raises(ValueError, match=r"column\(s\) \[2\] overflows"):
         fit_pca(big)
-    with pytest.raises(
-        ValueError,
-        match=_msg(
-            "theta is too small for floating point: the variance of column(s) [0, 1, 2, 3] "
-            "underflows to 0 although they vary; rescale theta"
+    with (
+        np.errstate(all="raise"),
+        pytest.raises(
+            ValueError,
+            match=_msg(
+                "theta is too small for floating point: the variance of column(s) [0, 1, 2, 3] "
+                "underflows to 0 although they vary; rescale theta"
+            ),
         ),
     ):
         fit_pca(theta * 1e-300)

@@ -34,9 +34,10 @@ def _window_step(ring, sums, slot, pushes, value, mean_out):
     The sums are running sums (``+ new - old``), re-synchronised from the ring whenever the
     ring wraps (``slot`` is the last one; summed oldest first) so that round-off cannot
     accumulate over long records; ``pushes`` counts pushes since the ring was empty (capped at
-    ``L``) and is returned updated.  The ring starts filled with zeros, so the mean is that of
-    the last ``L`` pushes once ``L`` have been made.  Callers fill the ring in slot order
-    0, 1, ..., L - 1, 0, ...
+    ``L``) and is returned updated.  Callers fill the ring in slot order 0, 1, ..., L - 1, 0, ...
+    from slot 0 when it is empty, so its first full window is at slot ``L - 1``, where the sums
+    are re-synchronised: the mean is that of the last ``L`` pushes once ``L`` have been made,
+    whatever the ring held before (zeros, or the values before a reset).
     """
     L, nc = ring.shape
     for c in range(nc):
