@@ -251,8 +251,9 @@ class RLSResult:
     tau: np.ndarray
 
 
-#: The schedule's arguments passed with a constant ``lambda``: never read (the kernels return
-#: the constant before they look at the schedule), the paper's values at its 1/3 s.
+#: The schedule's arguments passed with a constant ``lambda``: their values do not matter (the
+#: kernels return the constant before they look at the schedule, so every row of the law
+#: table holds it); the paper's values at its 1/3 s.
 _CONSTANT_LAW_ARGS = (1.0 / 3.0, 20.0, 120.0, 10.0, 12.0, 120, -1)
 
 
