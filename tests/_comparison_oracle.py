@@ -73,7 +73,8 @@ def _delay(name):
         ours, paper = data[name]["detection_delay_s"], data["paper"][name]["detection_delay_s"]
         if ours is None:
             return "not reproduced"
-        return _three(abs(ours - paper) <= max(2.0, 0.3 * paper), True)
+        tol = max(2.0, 0.3 * paper)  # partly: within twice the tolerance
+        return _three(abs(ours - paper) <= tol, abs(ours - paper) <= 2 * tol)
 
     return rule
 

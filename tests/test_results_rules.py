@@ -99,11 +99,17 @@ def test_instability_rule(rho, want):
         (39.0, 30.0, OK),
         (21.0, 30.0, OK),
         (39.1, 30.0, PARTLY),
-        (2.7, 30.0, PARTLY),
+        (48.0, 30.0, PARTLY),  # partly: within twice max(2 s, 30 %) = 18 s
+        (12.0, 30.0, PARTLY),
+        (48.1, 30.0, NOT),
+        (11.9, 30.0, NOT),
+        (2.7, 30.0, NOT),  # seed-7 F1a: detected ten times sooner, by the loop's transient
         (None, 30.0, NOT),
         (4.0, 2.0, OK),
         (0.0, 2.0, OK),
         (4.1, 2.0, PARTLY),  # max(2 s, 30 %) = 2 s here
+        (6.0, 2.0, PARTLY),
+        (6.1, 2.0, NOT),
     ],
 )
 def test_detection_delay_rule(ours, paper, want):
@@ -159,3 +165,19 @@ def test_angle_rule(ours, target, want):
 )
 def test_magnitude_rule(ours, want):
     assert R.magnitude_status(ours, 0.6, 0.5) == want
+
+
+def test_evidence_fraction_strict_and_at_least_partly():
+    st = (OK, PARTLY, PARTLY, NOT)
+    ev = R.Evidence((1, 2, 3, 4), (), {}, np.zeros((0, 5)), np.zeros(0), {"F1a.angle": st})
+    strict, loose = ev.fraction("F1a.angle"), ev.fraction("F1a.angle", "partly")
+    assert (strict["k"], strict["n"]) == (1, 4)
+    assert (loose["k"], loose["n"]) == (3, 4)
+    assert loose["ci"][0] < 0.75 < loose["ci"][1]
+    with pytest.raises(ValueError, match=r"^at_least must be one of"):
+        ev.fraction("F1a.angle", "not reproduced")
+
+
+def test_rows_by_construction_are_rows():
+    assert set(R.BY_CONSTRUCTION) == {"nominal_samples", "f1b_unstable"}
+    assert set(R.BY_CONSTRUCTION) <= set(R.ROW_KEYS)

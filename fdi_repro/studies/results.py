@@ -16,13 +16,24 @@ seeds: **reproduced** if the rule gives "reproduced" on at least 80 % of them, *
 gives at least "partly" on at least half, else **not reproduced**.  Rows that do not depend on
 the noise (the F table, the sample count, the relay tuning, the linear loop's stability) have
 one outcome.  Seed 7 (:data:`fdi_repro.studies.experiments.DEFAULT_SEED`) stays the example run
-whose numbers the rows show.
+whose numbers the rows show; it is an illustration, not evidence (it is not a status seed).
+
+The status seeds are disjoint from the seeds that chose the package's defaults: the readings
+search (:mod:`fdi_repro.studies.readingsearch`, stored in ``book/data/readings-search.json.gz``)
+scored every reading on seeds 0-49 and validated its finalists, among them the latched isolation
+that became the default, on seeds 10000-10199.  Statuses judged on those seeds would be judged on
+the data that picked the default; :data:`STATUS_SEEDS` are fresh ones.
+
+Two rows hold by construction rather than as findings (:data:`BY_CONSTRUCTION`): the number
+of nominal samples follows from the start-up length we chose, and the instability of F1b's loop
+is one of the reasons the loop delay d = 5 was chosen.
 """
 
 from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -73,6 +84,7 @@ __all__ = [
     "PARTLY_FRACTION",
     "fraction_status",
     "ROW_KEYS",
+    "BY_CONSTRUCTION",
     "offline_statuses",
     "fault_statuses",
     "Evidence",
@@ -81,8 +93,10 @@ __all__ = [
 
 STATUSES = ("reproduced", "partly", "not reproduced")
 
-#: The on-line seeds whose fractions decide the statuses (the example seed 7 among them).
-STATUS_SEEDS = tuple(range(100))
+#: The on-line seeds whose fractions decide the statuses: 100 seeds disjoint from those of the
+#: readings search that chose the defaults (0-49, validated on 10000-10199) and from the
+#: example seed 7 (see the module notes).
+STATUS_SEEDS = tuple(range(1000, 1100))
 #: A row is reproduced if its rule gives "reproduced" on at least this fraction of the seeds...
 HOLD_FRACTION = 0.8
 #: ... and partly if it gives at least "partly" on at least this fraction.
@@ -103,6 +117,16 @@ ROW_KEYS = (
     "F1b.detection_delay",
     "F1b.isolation",
     "F1b.angle",
+)
+
+#: Rows that hold by a choice of ours rather than as a finding: claim id -> the choice.
+BY_CONSTRUCTION = MappingProxyType(
+    {
+        "nominal_samples": "the start-up ends at 2 tau_s = 40 s, our choice: 40-840 s then holds "
+        "the paper's 2400 samples",
+        "f1b_unstable": "the loop delay d = 5 is our choice, and F1b's instability is one of the "
+        "reasons for it (d = 4 makes the 0.5R loop stable)",
+    }
 )
 
 
@@ -173,11 +197,16 @@ def instability_status(rho: float) -> str:
 
 
 def detection_delay_status(ours: float | None, paper: float) -> str:
-    """Detection delay: reproduced within ``max(2 s, 30 %)`` of the paper's, partly if detected
-    outside it, not reproduced if not detected."""
+    """Detection delay [s]: reproduced within ``max(2 s, 30 %)`` of the paper's, partly within
+    twice that tolerance, else (or if not detected) not reproduced.
+
+    A detection an order of magnitude sooner than the paper's (F1a: 2.7 s against 30 s) is a
+    different mechanism, not a part of the paper's result: not reproduced.
+    """
     if ours is None:
         return STATUSES[2]
-    return _three(abs(ours - paper) <= max(2.0, 0.3 * paper), True)
+    tol = max(2.0, 0.3 * paper)
+    return _three(abs(ours - paper) <= tol, abs(ours - paper) <= 2 * tol)
 
 
 def isolation_status(
@@ -302,9 +331,13 @@ class Evidence:
     explained_2pc: np.ndarray
     statuses: dict
 
-    def fraction(self, key: str) -> dict:
-        """``{"value", "ci", "k", "n"}`` of the seeds on which row ``key`` is reproduced."""
-        return fraction_summary([x == STATUSES[0] for x in self.statuses[key]])
+    def fraction(self, key: str, at_least: str = STATUSES[0]) -> dict:
+        """``{"value", "ci", "k", "n"}`` of the seeds on which row ``key``'s rule gives at least
+        ``at_least`` (``"reproduced"``, the strict reading, or ``"partly"``)."""
+        if at_least not in STATUSES[:2]:
+            raise ValueError(f"at_least must be one of {STATUSES[:2]}, got {at_least!r}")
+        ok = STATUSES[: STATUSES.index(at_least) + 1]
+        return fraction_summary([x in ok for x in self.statuses[key]])
 
 
 def _training_records(loop: LoopConfig, diagnosis: DiagnosisConfig, seeds):
@@ -511,12 +544,16 @@ def _seed_note(ev: Evidence, key: str) -> str:
     st = ev.statuses[key]
     if len(st) == 1 and key in ("f_table", "nominal_samples", "relay_pi", "f1b_unstable"):
         return "; the same on every seed (no noise involved)"
-    f = ev.fraction(key)
-    lo, hi = f["ci"]
+    f, h = ev.fraction(key), ev.fraction(key, "partly")
     what = "training runs" if key in ("eigenvalues", "variance_2pc") else "seeds"
+
+    def ci(d: dict) -> str:
+        lo, hi = d["ci"]
+        return f"{100 * d['value']:.0f} %, 95 % CI {100 * lo:.0f}-{100 * hi:.0f} %"
+
     return (
-        f"; rule met on {f['k']}/{f['n']} {what} ({100 * f['value']:.0f} %, 95 % CI "
-        f"{100 * lo:.0f}-{100 * hi:.0f} %)"
+        f"; rule met on {f['k']}/{f['n']} {what} ({ci(f)}), at least partly on "
+        f"{h['k']}/{h['n']} ({ci(h)})"
     )
 
 
@@ -546,7 +583,13 @@ def comparison(rep: Reproduction) -> list[ComparisonRow]:
                 paper,
                 ours + _seed_note(ev, key),
                 fraction_status(ev.statuses[key]),
-                reason + agg,
+                reason
+                + (
+                    f"; holds by construction: {BY_CONSTRUCTION[key]}"
+                    if key in BY_CONSTRUCTION
+                    else ""
+                )
+                + agg,
             )
         )
 
@@ -621,8 +664,10 @@ def comparison(rep: Reproduction) -> list[ComparisonRow]:
         st = detection_delay_status(dd, p["detection_delay_s"])
         why = {
             "reproduced": "within max(2 s, 30 %)",
-            "partly": "detected, but outside max(2 s, 30 %) of the paper's delay",
-            "not reproduced": "not detected",
+            "partly": "within twice max(2 s, 30 %) of the paper's delay",
+            "not reproduced": "not detected"
+            if dd is None
+            else "detected, but outside twice max(2 s, 30 %) of the paper's delay",
         }[st]
         add(
             f"{name}.detection_delay",
@@ -630,8 +675,8 @@ def comparison(rep: Reproduction) -> list[ComparisonRow]:
             f"{name}: detection delay",
             f"{p['detection_delay_s']:g} s",
             _fmt(dd, 1) + (" s" if dd is not None else ""),
-            f"rule: within max(2 s, 30 %) (partly: detected); seed {rep.seed}: {why}; false "
-            f"alarms before the fault: {sm.false_alarms_before_fault}",
+            f"rule: within max(2 s, 30 %) (partly: within twice that); seed {rep.seed}: {why}; "
+            f"false alarms before the fault: {sm.false_alarms_before_fault}",
         )
         want = fault_label(p["isolated_parameter"], p["isolated_sign"])
         ia = sm.isolation_after_detection_s
