@@ -9,12 +9,16 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..studies.outputs import atomic_write, write_json
 from ..studies.readings import AXES, CLAIM_IDS, HOLD, PAPER_CLAIMS, default_reading
 from ..studies.readingsearch import SearchResult, marginal_effects, search_csv_rows, search_json
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_heatmap", "plot_marginals", "marginal_table", "write_outputs"]
 
@@ -23,13 +27,13 @@ def _claim_labels() -> list[str]:
     return [c if c in PAPER_CLAIMS else f"{c} (not claimed)" for c in CLAIM_IDS]
 
 
-def _figure(figsize):
+def _figure(figsize) -> Figure:
     from matplotlib.figure import Figure
 
     return Figure(figsize=figsize, layout="constrained")
 
 
-def plot_heatmap(result: SearchResult, n: int = 30):
+def plot_heatmap(result: SearchResult, n: int = 30) -> Figure:
     """Claims (columns) x the ``n`` best readings (rows), colour = fraction of seeds; cells
     where the claim holds (>= 80 %) are marked."""
     best = result.ranked()[:n]
@@ -76,7 +80,7 @@ def marginal_table(result: SearchResult) -> dict:
     return {n: out[n] for n in result.axes if n in out}
 
 
-def plot_marginals(result: SearchResult):
+def plot_marginals(result: SearchResult) -> Figure:
     """Effect of each axis value (rows, grouped by axis) on each claim's fraction (columns):
     main effects over the factorial for its axes, changes from the default for the others
     (:func:`marginal_table`)."""
