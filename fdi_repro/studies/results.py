@@ -65,6 +65,7 @@ __all__ = [
     "reproduce",
     "ComparisonRow",
     "comparison",
+    "status_summary",
     "to_json_dict",
     "comparison_markdown",
     "STATUSES",
@@ -714,6 +715,38 @@ def comparison(rep: Reproduction) -> list[ComparisonRow]:
                 "mean over the last 30 s on Omega_R; rule: within 0.15 of 0.6 (partly: right sign)",
             )
     return rows
+
+
+def status_summary(rep: Reproduction) -> list[dict]:
+    """The rows of :func:`comparison` as data, for the status tables of the book.
+
+    One dict per row, in :data:`ROW_KEYS` order: ``key``, ``section``, ``quantity``, ``paper``,
+    ``example`` (the example seed's value, the row's ``ours`` without its note on the seeds),
+    ``strict`` and ``partly`` (``{"value", "ci", "k", "n"}`` of the seeds on which the rule gives
+    "reproduced", and at least "partly"; None for a row that does not depend on the noise),
+    ``status``, ``by_construction`` (the choice of ours the row follows from, or None; see
+    :data:`BY_CONSTRUCTION`) and ``reason``.
+    """
+    ev = rep.evidence
+    out = []
+    for key, row in zip(ROW_KEYS, comparison(rep)):
+        note = _seed_note(ev, key)
+        noise_free = len(ev.statuses[key]) == 1 and "no noise involved" in note
+        out.append(
+            {
+                "key": key,
+                "section": row.section,
+                "quantity": row.quantity,
+                "paper": row.paper,
+                "example": row.ours[: len(row.ours) - len(note)],
+                "strict": None if noise_free else ev.fraction(key),
+                "partly": None if noise_free else ev.fraction(key, "partly"),
+                "status": row.status,
+                "by_construction": BY_CONSTRUCTION.get(key),
+                "reason": row.reason,
+            }
+        )
+    return out
 
 
 def to_json_dict(rep: Reproduction) -> dict:
