@@ -4,6 +4,7 @@ root: book/intro
 options:  # chapter-prefixed numbers (Fig. 7.1, eq. 2.1): ours never clash with the paper's Fig. 2-5
   numbered: true
 chapters:
+  - file: book/verdict
   - file: book/arx
   - file: book/closed_loop
   - file: book/rls
