@@ -10,14 +10,15 @@ text results, and the values glued into the prose) and applies a rule that a rea
    thresholds and tolerances (a percentage after ``>=``, ``<=``, ``<``, ``>``, *at least*,
    *at most*, *within*, *above*, *below*).
 2. **From random runs** means that the fraction's clause names a population of runs -- *runs*,
-   *seeds*, *draws*, *realisations*, *training runs* -- or, in a Markdown table, that a header of
-   the table does.  A clause is the text between ``;``, ``|`` and arrows (``->``, ``→``) of one
-   line.  A share of one run's samples or time (``21 % of the detected samples``, ``on 44 % of
-   the time``) is a property of that run, not a fraction of runs, and is not checked (a rate
-   pooled over the samples of many runs would need their autocorrelation for an interval; the
-   chapters give the per-run fraction beside it).
-3. Such a fraction must be **followed by its interval**, at most three words later: ``[lo, hi]``,
-   ``(lo-hi %)``, ``(p %, 95 % CI lo-hi %)`` or ``95 % CI lo-hi``.
+   *seeds*, *draws*, *realisations*, *training runs* -- or, in a Markdown table, that the header
+   of the fraction's column does.  A clause is the text between ``;``, ``|`` and arrows
+   (``->``, ``→``) of one line.  A share of one run's samples or time (``21 % of the detected
+   samples``, ``on 44 % of the time``) is a property of that run, not a fraction of runs, and is
+   not checked (a rate pooled over the samples of many runs would need their autocorrelation for
+   an interval; the chapters give the per-run fraction beside it).
+3. Such a fraction must be **followed by its interval**, at most three words later (a restated
+   percentage may sit between): ``[lo, hi]``, ``[lo–hi %]``, ``(lo-hi %)``,
+   ``(p %, 95 % CI lo-hi %)`` or ``95 % CI lo-hi``.
 
 A deterministic percentage (a fit, a share of variance, a time fraction of the example run)
 names no population of runs and passes; a fraction of runs printed bare fails.  The rule reads
@@ -36,7 +37,7 @@ from _book_cells import chapter_paths, load, tags, text
 NUM = r"-?\d+(?:\.\d+)?"
 #: Interval notations (replaced by a marker before the fractions are looked for).
 INTERVAL = re.compile(
-    rf"\[\s*{NUM}\s*%?\s*,\s*{NUM}\s*%?\s*\]"  # [lo, hi]
+    rf"\[\s*{NUM}\s*%?\s*[,\-–]\s*{NUM}\s*%?\s*\]"  # [lo, hi], [lo–hi %]
     rf"|\(\s*(?:{NUM}\s*%\s*,\s*)?(?:95|90|99)\s*%\s*CI\s*{NUM}\s*%?\s*[-–]\s*{NUM}\s*[^\s)]*\s*\)"
     rf"|\(\s*{NUM}\s*%?\s*[-–]\s*{NUM}\s*%?\s*\)"  # (lo-hi %)
     rf"|(?:95|90|99)\s*%\s*CI\s*{NUM}\s*%?\s*[-–]\s*{NUM}\s*%?"  # 95 % CI lo-hi
@@ -54,7 +55,11 @@ THRESHOLD_BEFORE = re.compile(
 )
 WITHIN_RUN = re.compile(r"^\s*of (?:the )?(?:[\w-]+ ){0,2}(?:samples|time)\b", re.I)
 RUNS = re.compile(r"\b(?:runs|seeds|draws|realisations|realizations|trials)\b", re.I)
-COVERED = re.compile(r"^\s*(?:[A-Za-z][\w-]*\s+){0,3}?" + re.escape(MARK))
+#: after a fraction: at most three words, a restated percentage ("= 79.5 %", "(79.5 %,"), the
+#: interval
+COVERED = re.compile(
+    r"^\s*(?:[A-Za-z][\w-]*\s+){0,3}?(?:[=(]?\s*" + NUM + r"\s*%\s*)?,?\s*" + re.escape(MARK)
+)
 SPLIT = re.compile(r";|\||->|→")
 #: Chapters owned by another change in this phase, with what fails there today.
 KNOWN = {
@@ -91,21 +96,29 @@ def bare_fractions(line: str, population: bool = False) -> list[str]:
     return bad
 
 
+def _cells(line: str) -> list[str]:
+    return [c.strip() for c in line.strip().strip("|").split("|")]
+
+
 def check_text(txt: str) -> list[str]:
-    """Bare fractions of random runs in one text output (Markdown tables by their headers)."""
+    """Bare fractions of random runs in one text output (a Markdown table's cells by the header
+    of their column)."""
     bad = []
-    in_table = header_runs = False
+    header: list[bool] | None = None
     for line in txt.splitlines():
         if not line.lstrip().startswith("|"):
-            in_table = header_runs = False
+            header = None
             found = bare_fractions(line)
         elif re.fullmatch(r"[\s|:\-]+", line):
             continue  # the header's separator row
-        elif not in_table:  # the header row
-            in_table, header_runs = True, bool(RUNS.search(line))
+        elif header is None:  # the header row: which columns count runs
+            header = [bool(RUNS.search(c)) for c in _cells(line)]
             found = bare_fractions(line)
         else:
-            found = bare_fractions(line, header_runs)
+            cells = _cells(line)
+            found = []
+            for j, cell in enumerate(cells):
+                found += bare_fractions(cell, j < len(header) and header[j])
         bad += [f"{t!r} in {line.strip()[:120]!r}" for t in found]
     return bad
 
@@ -182,6 +195,8 @@ def test_bare_fractions_of_runs_fail(line):
         "Fault R+ detected after 2.7 s (R+ named on 21 % of the detected samples)",
         "percent-variance test at 80%: a = 2 (paper: a = 2, 2 PCs explain 89%)",
         "Ts = 1/3 s over 200 runs",
+        "no_false_alarm: validation 159/200 seeds (79.5 %, [73, 85]), here 86/100 seeds = 86 % "
+        "[78, 91]",
     ],
 )
 def test_fractions_with_intervals_or_not_of_runs_pass(line):
@@ -190,10 +205,11 @@ def test_fractions_with_intervals_or_not_of_runs_pass(line):
 
 def test_markdown_tables_are_read_by_their_header():
     table = (
-        "| variant | F1a angle, of 100 seeds |\n|---|---|\n| default | 40 % |\n"
-        "| d = 4 | 3 % [1, 8] |"
+        "| variant | paper | F1a angle, of 100 seeds |\n|---|---|---|\n| default | 89 % | 40 % |\n"
+        "| d = 4 | 89 % | 3 % [1, 8] |"
     )
-    assert check_text(table) == ["'40 %' in '| default | 40 % |'"]
+    assert check_text(table) == ["'40 %' in '| default | 89 % | 40 % |'"]  # its column only
     assert check_text(table.replace("40 %", "40 % [31, 50]")) == []
+    assert check_text(table.replace("40 %", "40/100 [31–50 %]")) == []
     # the same table without a population in its header is not a table of runs
     assert check_text(table.replace(", of 100 seeds", "")) == []
