@@ -35,6 +35,10 @@ bibtex_bibfiles:
 #######################################################################################
 # PDF (`make pdf`: Sphinx's LaTeX writer with sphinx-jupyterbook-latex's class, xelatex via
 # latexmk; Debian's TeX packages, installed by .ci/install-tex)
+# Code cells tagged hide-input (the figure-drawing code) are folded in the HTML and left out of
+# the PDF's flow by sphinx-jupyterbook-latex (their outputs stay); hide-cell cells (exercise
+# solutions) are left out whole.  The API reference's module pages are left out of the PDF too
+# (_ext/pdf_scope.py): book/api.md says where to read them.
 latex:
   latex_documents:
     targetname: fdi-repro.tex
@@ -75,6 +79,7 @@ sphinx:
   local_extensions:
     book_assets: _ext/   # drops the duplicated inline <script> blocks of Sphinx 7.4 (see the file)
     api_pages: _ext/     # writes the API reference's page of each module listed in _toc.yml
+    pdf_scope: _ext/     # the PDF leaves out the API's module pages (they are in the HTML book)
   extra_extensions:
     # API reference: autodoc reads the docstrings, napoleon parses their numpy-style sections
     # (both part of Sphinx: no dependency added).
