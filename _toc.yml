@@ -37,10 +37,13 @@ chapters:
         sections:
           - file: book/api/loop/plant
           - file: book/api/loop/controller
+          - file: book/api/loop/discrete
+          - file: book/api/loop/record
           - file: book/api/loop/simulation
           - file: book/api/loop/tuning
           - file: book/api/loop/linear
           - file: book/api/loop/scenarios
+          - file: book/api/loop/suites
       - file: book/api/ident
         sections:
           - file: book/api/ident/arx
@@ -57,6 +60,7 @@ chapters:
         sections:
           - file: book/api/isolate/influence_matrix
           - file: book/api/isolate/influence
+          - file: book/api/isolate/influencespec
           - file: book/api/isolate/signatures
           - file: book/api/isolate/mahalanobis
       - file: book/api/schemes
@@ -81,12 +85,15 @@ chapters:
           - file: book/api/studies/results
           - file: book/api/studies/montecarlo
           - file: book/api/studies/summary
+          - file: book/api/studies/readingaxes
           - file: book/api/studies/readings
           - file: book/api/studies/readingrunner
           - file: book/api/studies/readingsearch
+          - file: book/api/studies/readingfiles
           - file: book/api/studies/information
           - file: book/api/studies/loopdelay
           - file: book/api/studies/outputs
+          - file: book/api/studies/seeds
       - file: book/api/figures
         sections:
           - file: book/api/figures/base
@@ -99,4 +106,6 @@ chapters:
           - file: book/api/figures/schemes
       - file: book/api/explorer
       - file: book/api/cli
+      - file: book/api/clichecks
+      - file: book/api/clihelp
   - file: book/references

@@ -1,6 +1,7 @@
 """The readings search (fdi_repro.studies.readings): the axes, the claims' rules on constructed
 runs, the runner against results.reproduce run by hand, the design and its resumption."""
 
+import json
 from dataclasses import replace
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 from fdi_repro.isolate.influence import INFLUENCE_READINGS
 from fdi_repro.loop.simulation import LoopConfig
 from fdi_repro.schemes.paper.config import DiagnosisConfig
+from fdi_repro.studies import readingfiles as RF
 from fdi_repro.studies import readingrunner as RR
 from fdi_repro.studies import readings as RD
 from fdi_repro.studies import readingsearch as RS
@@ -179,6 +181,15 @@ def test_bad_axes_name_the_valid_ones(spec, needle):
     with pytest.raises(ValueError, match="^axes") as err:
         RD.check_axes(spec)
     assert needle in str(err.value)
+
+
+def test_check_axes_takes_one_name_or_one_value_whole():
+    """A bare string is one axis (or one value), never its letters."""
+    assert RD.check_axes("delay") == {"delay": ("5", "4", "6")}
+    assert RD.check_axes({"reference": "0.25"}) == {"reference": ("0.25",)}
+    assert RD.check_axes(["delay"]) == RD.check_axes("delay")
+    with pytest.raises(ValueError, match=r"^axes: unknown axis 'dlay'; valid: delay, "):
+        RD.check_axes("dlay")
 
 
 def test_design_helpers():
@@ -355,6 +366,67 @@ def test_search_stages_and_resume(monkeypatch):
     assert loaded.default_candidate().reading == sr.default_candidate().reading
 
 
+def test_a_small_factorial_is_saved_after_each_stage():
+    """Without the periodic saves (every 1e9 s) the state is saved after the reference
+    reading, after the factorial stage (it saved nothing before issue 16) and at the end."""
+    states = []
+    RS.search(
+        (0, 1),
+        {"isolate": ("latched", "alarm")},
+        validation_seeds=(),
+        progress=False,
+        checkpoint=states.append,
+        checkpoint_every=1e9,
+    )
+    assert [len(st["results"]) for st in states] == [1, 2, 2]
+    assert "factorial" not in states[0]["design"] and "factorial" in states[1]["design"]
+    assert "total_s" in states[2]["design"]
+
+
+def test_an_interrupted_search_saves_what_it_completed(monkeypatch):
+    states = []
+    orig = RR.Runner.evaluate
+    calls = []
+
+    def interrupted(self, reading, stage=""):
+        calls.append(reading.key)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return orig(self, reading, stage)
+
+    monkeypatch.setattr(RR.Runner, "evaluate", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        RS.search(
+            (0, 1),
+            AX,
+            max_factorial=8,
+            validation_seeds=(),
+            progress=False,
+            checkpoint=states.append,
+            checkpoint_every=1e9,
+        )
+    last = states[-1]
+    assert len(last["results"]) == 2 and "factorial" not in last["design"]
+    # resuming runs only the rest
+    monkeypatch.setattr(RR.Runner, "evaluate", orig)
+    sr = RS.search((0, 1), AX, max_factorial=8, validation_seeds=(), progress=False, done=last)
+    assert len(sr.results) == 8
+
+
+@pytest.mark.parametrize(
+    "state",
+    [
+        {"claim_ids": list(RD.CLAIM_IDS), "results": []},  # no base
+        {"claim_ids": list(RD.CLAIM_IDS), "base": {}, "results": [{"bogus": 1}]},
+        {"claim_ids": list(RD.CLAIM_IDS), "base": {}, "results": "xyz"},
+        {"claim_ids": ["other"]},
+    ],
+)
+def test_check_state_refuses_an_incomplete_checkpoint(state):
+    with pytest.raises(ValueError, match=r"^done: "):
+        RS.check_state(state)
+
+
 def test_search_refuses_overlapping_validation_seeds():
     with pytest.raises(ValueError, match="^validation_seeds"):
         RS.search((0, 1), ["isolate"], validation_seeds=(1, 2), progress=False)
@@ -362,7 +434,7 @@ def test_search_refuses_overlapping_validation_seeds():
 
 def test_search_json_and_csv_shapes():
     sr = RS.search((0, 1), {"isolate": ("alarm", "latched")}, validation_seeds=(), progress=False)
-    d = RS.search_json(sr)
+    d = RF.search_json(sr)
     assert d["axes"] == {"isolate": ["alarm", "latched"]}
     assert len(d["readings"]) == 2
     for r in d["readings"]:
@@ -370,8 +442,8 @@ def test_search_json_and_csv_shapes():
         assert set(r["claims"]) == set(RD.CLAIM_IDS)
         assert all(0.0 <= v <= 1.0 for v in r["claims"].values())
     assert set(d["best"]["per_claim"]) == set(RD.CLAIM_IDS)
-    rows = list(RS.search_csv_rows(sr))
-    assert rows[0][:5] == list(RS.CSV_HEAD) and rows[0][-6:] == list(RS.CSV_TAIL)
+    rows = list(RF.search_csv_rows(sr))
+    assert rows[0][:5] == list(RF.CSV_HEAD) and rows[0][-6:] == list(RF.CSV_TAIL)
     assert len(rows) == 1 + 2 * len(RD.CLAIM_IDS)
 
 
@@ -437,6 +509,58 @@ def test_cli_readings_writes_its_outputs_and_resumes(tmp_path, capsys):
         == 2
     )
     assert "--resume:" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        ('{"meta": {"seeds": [0', "is truncated or corrupt (Expecting "),
+        ("\x00\xff\xfe", "is truncated or corrupt"),
+        ("[1, 2]", "is not a checkpoint of fdi-repro readings"),
+        (None, "is truncated or corrupt (done: not a complete checkpoint"),
+    ],
+)
+def test_cli_readings_names_a_corrupt_checkpoint_and_how_to_restart(
+    tmp_path, capsys, monkeypatch, content, needle
+):
+    out = tmp_path / "r"
+    out.mkdir()
+    ck = out / "readings-checkpoint.json"
+    meta = {"seeds": [0], "validation_seeds": [], "axes": {"isolate": ["latched"]}}
+    if content is None:  # the right search, its readings unreadable
+        body = {"meta": meta | {"max_factorial": 8000}, "claim_ids": list(RD.CLAIM_IDS)}
+        content = json.dumps(body | {"base": {}, "results": [{"x": 1}]})
+    ck.write_bytes(content.encode("latin-1"))
+    monkeypatch.setattr(RS, "search", None)  # never reached
+    argv = ["readings", "--seeds", "1", "--out", str(out), "--axes", "isolate=latched"]
+    assert _cli(argv + ["--validation-seeds", "0", "--quiet", "--resume"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"fdi-repro: error: --resume: {ck} ") and needle in err
+    assert "delete it to start the search afresh" in err and len(err.splitlines()) == 1
+
+
+def test_cli_readings_interrupted_keeps_its_checkpoint(tmp_path, capsys, monkeypatch):
+    orig = RR.Runner.evaluate
+    calls = []
+
+    def interrupted(self, reading, stage=""):
+        calls.append(reading.key)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return orig(self, reading, stage)
+
+    monkeypatch.setattr(RR.Runner, "evaluate", interrupted)
+    out = tmp_path / "r"
+    argv = ["readings", "--seeds", "2", "--out", str(out), "--axes", "isolate"]
+    argv += ["--validation-seeds", "0", "--quiet"]
+    assert _cli(argv) == 130
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1] == "fdi-repro: interrupted" and "--resume goes on from them" in err[-2]
+    saved = json.loads((out / "readings-checkpoint.json").read_text())
+    assert len(saved["results"]) == 1
+    monkeypatch.setattr(RR.Runner, "evaluate", orig)
+    assert _cli(argv + ["--resume", "--no-plots"]) == 0
+    assert "resuming: 1 readings" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(

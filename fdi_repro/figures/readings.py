@@ -14,8 +14,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..studies.outputs import atomic_write, write_json
+from ..studies.readingfiles import search_csv_rows, search_json
 from ..studies.readings import AXES, CLAIM_IDS, HOLD, PAPER_CLAIMS, default_reading
-from ..studies.readingsearch import SearchResult, marginal_effects, search_csv_rows, search_json
+from ..studies.readingsearch import SearchResult, marginal_effects
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

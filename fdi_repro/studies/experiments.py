@@ -12,6 +12,7 @@ the book and of ``fdi-repro reproduce`` is generated rather than typed.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -27,12 +28,14 @@ from ..isolate.influence import (
     influence_study,
 )
 from ..isolate.influence_matrix import InfluenceMatrix
-from ..loop.scenarios import FAULT_TIME, Scenario
+from ..loop.record import SimRecord
+from ..loop.scenarios import FAULT_TIME, FaultProfile, Scenario
 from ..loop.simulation import LoopConfig, simulate
 from ..schemes.paper.config import DiagnosisConfig
 from ..schemes.paper.diagnosis import DiagnosisResult, diagnose
 from ..schemes.paper.nominal import NominalModel, train_nominal
 from .metrics import run_metrics
+from .seeds import DEFAULT_SEED
 
 __all__ = [
     "FAULT_TIME",
@@ -51,17 +54,14 @@ __all__ = [
     "DEFAULT_SEED",
 ]
 
-#: Seed of the book's and the command's default runs.
-DEFAULT_SEED = 7
-
 #: The named experiments: the paper's two faults and the faults of its second influence vector,
 #: as :class:`fdi_repro.loop.scenarios.Scenario` (the same objects the Monte Carlo runs).
 EXPERIMENTS = {
-    "nominal": Scenario("nominal", None),
-    "F1a": Scenario("F1a", "R", 1.5),
-    "F1b": Scenario("F1b", "R", 0.5),
-    "Kp+": Scenario("Kp+", "Kp", 1.5),
-    "Kp-": Scenario("Kp-", "Kp", 0.5),
+    "nominal": Scenario("nominal"),
+    "F1a": Scenario("F1a", (FaultProfile("R", 1.5),)),
+    "F1b": Scenario("F1b", (FaultProfile("R", 0.5),)),
+    "Kp+": Scenario("Kp+", (FaultProfile("Kp", 1.5),)),
+    "Kp-": Scenario("Kp-", (FaultProfile("Kp", 0.5),)),
 }
 
 #: Every number the paper reports (section, value, what it is).
@@ -110,9 +110,9 @@ def experiment_config(
     if name not in EXPERIMENTS:
         raise ValueError(f"name must be one of {tuple(EXPERIMENTS)}, got {name!r}")
     sc = EXPERIMENTS[name]
-    if check_positive(ramp, "ramp", allow_zero=True) == 0.0 or sc.parameter is None:
+    if check_positive(ramp, "ramp", allow_zero=True) == 0.0 or sc.single is None:
         return sc.config(base, fault_time)
-    return base.nominal().with_fault(sc.parameter, sc.factor, fault_time, ramp)
+    return base.nominal().with_fault(sc.single.parameter, sc.single.factor, fault_time, ramp)
 
 
 @dataclass(frozen=True)
@@ -298,6 +298,7 @@ def nominal_model(
             theta_nom=np.array(study.theta_nom, copy=True),
             limit=nominal.limit,
             samples=nominal.samples,
+            Ts=nominal.Ts,
         )
     return nominal
 
@@ -321,15 +322,37 @@ def setup(
         Influence vectors to compute (paper: R and Kp), each fitted with ``diagnosis.order``.
     influence : InfluenceSpec or str
         How the on-line influence matrix is obtained: an
-        :class:`~fdi_repro.isolate.influence.InfluenceSpec` or a name of
-        :data:`fdi_repro.isolate.influence.INFLUENCE_READINGS` (``"central"``, ``"secant-1.5"``,
+        :class:`~fdi_repro.isolate.influencespec.InfluenceSpec` or a name of
+        :data:`fdi_repro.isolate.influencespec.INFLUENCE_READINGS` (``"central"``, ``"secant-1.5"``,
         ``"secant-0.5"``, ``"asymptotic"``...); not one that depends on the fault
         (``factor="fault"``), which has no single matrix.
     nominal_record : SimRecord, optional
         Training record; default a fault-free run with ``diagnosis.training_seed``.
     theta_nom : {"rls-mean", "batch-ls"}
         See :data:`THETA_NOM`.
+
+    Raises
+    ------
+    ValueError
+        If an argument has the wrong type or value (checked before any simulation), or
+        ``nominal_record`` is sampled at another period than ``loop``.
     """
+    if not isinstance(loop, LoopConfig):
+        raise ValueError(f"loop must be a LoopConfig, got {type(loop).__name__}")
+    if not isinstance(diagnosis, DiagnosisConfig):
+        raise ValueError(f"diagnosis must be a DiagnosisConfig, got {type(diagnosis).__name__}")
+    if theta_nom not in THETA_NOM:
+        raise ValueError(f"theta_nom must be one of {THETA_NOM}, got {theta_nom!r}")
+    if nominal_record is not None:
+        if not isinstance(nominal_record, SimRecord):
+            raise ValueError(
+                f"nominal_record must be a SimRecord or None, got {type(nominal_record).__name__}"
+            )
+        if not math.isclose(nominal_record.Ts, loop.Ts, rel_tol=1e-9):
+            raise ValueError(
+                f"nominal_record is sampled at Ts = {nominal_record.Ts:g} s, the loop at "
+                f"Ts = {loop.Ts:g} s: the nominal model must be trained at the loop's period"
+            )
     spec = influence_spec(influence)
     if spec.depends_on_fault:
         raise ValueError(
