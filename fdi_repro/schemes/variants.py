@@ -46,7 +46,8 @@ scheme                        what changes with respect to the paper's scheme
                               :data:`fdi_repro.schemes.structured.ABLATIONS`)
 ============================  ===============================================================
 
-:data:`DEFAULT_VARIANTS` are the schemes a Monte Carlo compares by default.
+:data:`DEFAULT_VARIANTS` are the schemes a Monte Carlo compares by default (the first entries
+of :data:`BUILTIN`, in this order).
 """
 
 from __future__ import annotations
@@ -105,10 +106,6 @@ BUILTIN: tuple[tuple[str, Callable[..., Any]], ...] = (
         "constant-forgetting",
         _paper("constant-forgetting", "constant lambda = 1 - Ts/120 s", memory=120.0),
     ),
-    (
-        "constant-forgetting-20",
-        _paper("constant-forgetting-20", "constant lambda = 1 - Ts/20 s", memory=20.0),
-    ),
     ("t2+q", _paper("t2+q", "alarm on T2 or Q (SPE, window-mean limit)", q=True)),
     ("signal-pca", SignalPCAScheme),
     (
@@ -120,6 +117,10 @@ BUILTIN: tuple[tuple[str, Callable[..., Any]], ...] = (
         ),
     ),
     ("structured", StructuredScheme),
+    (
+        "constant-forgetting-20",
+        _paper("constant-forgetting-20", "constant lambda = 1 - Ts/20 s", memory=20.0),
+    ),
     (
         "mahalanobis",
         _paper(
