@@ -90,6 +90,8 @@ chapters:
           - file: book/api/studies/results
           - file: book/api/studies/montecarlo
           - file: book/api/studies/summary
+          - file: book/api/studies/stored
+          - file: book/api/studies/dither
           - file: book/api/studies/readingaxes
           - file: book/api/studies/readings
           - file: book/api/studies/readingrunner

@@ -27,6 +27,7 @@ __all__ = [
     "plot_confusion",
     "plot_magnitudes",
     "plot_held_isolation",
+    "plot_dither",
     "write_outputs",
 ]
 
@@ -216,6 +217,76 @@ def plot_held_isolation(
         if j == 0:
             ax.legend(fontsize=7, loc="lower right")
     fig.suptitle(f"Time to a correct isolation held to the end ({result.n_runs} runs per scenario)")
+    return fig
+
+
+def plot_dither(study: Mapping[str, Any]) -> Figure:
+    """Detection, isolation and false alarms against the dither level.
+
+    Parameters
+    ----------
+    study : mapping
+        The output of :func:`fdi_repro.studies.dither.dither_study`.
+
+    Returns
+    -------
+    Figure
+        Left: fault runs detected within 120 s of the fault, and fault-free runs with a false
+        alarm; right: fault runs whose isolation names the true parameter and sign 120 s after
+        the detection.  Every point with its 95 % Wilson interval; the levels evenly spaced
+        (0 is no dither).
+    """
+    levels = study["levels"]
+    x = np.arange(len(levels))
+    fig = _figure((11.0, 4.2))
+    faults = [nm for nm in study["scenarios"] if nm in levels[0]["scenarios"]]
+    panels = (
+        ("detected_120s", "detected within 120 s of the fault"),
+        ("correct_120s", "true parameter and sign 120 s after the detection"),
+    )
+    for j, (key, title) in enumerate(panels):
+        ax = fig.add_subplot(1, 2, j + 1)
+        for i, nm in enumerate(faults):
+            v = np.array(
+                [
+                    np.nan if L["scenarios"][nm][key] is None else L["scenarios"][nm][key]
+                    for L in levels
+                ],
+                dtype=float,
+            )
+            ci = np.array(
+                [L["scenarios"][nm][key + "_ci"] or (np.nan, np.nan) for L in levels], dtype=float
+            )
+            ax.errorbar(
+                x + 0.06 * (i - 1),
+                v,
+                yerr=[v - ci[:, 0], ci[:, 1] - v],
+                marker="o",
+                capsize=3,
+                label=nm,
+            )
+        if j == 0 and all("false_alarms" in L for L in levels):
+            v = np.array([L["false_alarms"]["fraction_runs"] for L in levels])
+            ci = np.array([L["false_alarms"]["fraction_runs_ci"] for L in levels])
+            ax.errorbar(
+                x,
+                v,
+                yerr=[v - ci[:, 0], ci[:, 1] - v],
+                marker="s",
+                ls="--",
+                color="0.3",
+                capsize=3,
+                label="fault-free: a false alarm",
+            )
+        ax.set_xticks(x, [f"{L['scale']:g}" for L in levels])
+        ax.set(xlabel="dither variance / the paper's (1e-4)", ylim=(-0.03, 1.03), title=title)
+        if j == 0:
+            ax.set_ylabel(f"fraction of runs ({study['n_runs']} per point)")
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle(
+        f"The {study['variant']} scheme against the dither level "
+        "(model trained at each level; bars: 95 % Wilson intervals)"
+    )
     return fig
 
 
