@@ -260,7 +260,7 @@ def plot_dither(study: Mapping[str, Any]) -> Figure:
             ax.errorbar(
                 x + 0.06 * (i - 1),
                 v,
-                yerr=[v - ci[:, 0], ci[:, 1] - v],
+                yerr=np.clip([v - ci[:, 0], ci[:, 1] - v], 0, None),
                 marker="o",
                 capsize=3,
                 label=nm,
@@ -271,7 +271,7 @@ def plot_dither(study: Mapping[str, Any]) -> Figure:
             ax.errorbar(
                 x,
                 v,
-                yerr=[v - ci[:, 0], ci[:, 1] - v],
+                yerr=np.clip([v - ci[:, 0], ci[:, 1] - v], 0, None),
                 marker="s",
                 ls="--",
                 color="0.3",
