@@ -16,6 +16,10 @@ Modules:
   registry on the same records);
 * :mod:`~fdi_repro.studies.summary`: the Monte Carlo's summaries, with their uncertainty, and
   its files;
+* :mod:`~fdi_repro.studies.stored`: chosen per-run columns of a Monte Carlo written once and
+  read back against their plan (the studies a chapter loads instead of simulating);
+* :mod:`~fdi_repro.studies.dither`: the diagnosis against the dither level (the paper's "rich
+  input signal");
 * :mod:`~fdi_repro.studies.readingaxes`, :mod:`~fdi_repro.studies.readings`,
   :mod:`~fdi_repro.studies.readingrunner`, :mod:`~fdi_repro.studies.readingsearch`,
   :mod:`~fdi_repro.studies.readingfiles`: which reading of the paper? the space of readings
