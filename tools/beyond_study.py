@@ -15,7 +15,8 @@ writes
   reconciliation with the ``works`` chapter), the threshold-gain sweep of Exercise 3 and the
   three-template set-up of Exercise 2.
 
-Results depend only on the seeds (never on the workers), so a rerun writes the same numbers;
+Results depend only on the seeds (never on the workers), so a rerun writes the same numbers
+(all but the summary's recorded ``elapsed_s``);
 ``tests/test_beyond_stored.py`` recomputes a few runs of every file and fails when a change of
 the code has left them stale.  Usage, from the repository root::
 
