@@ -63,8 +63,6 @@ COVERED = re.compile(
 SPLIT = re.compile(r";|\||->|→")
 #: Chapters owned by another change in this phase, with what fails there today.
 KNOWN = {
-    "beyond": "beyond: its Monte Carlo tables print fractions without intervals "
-    "(issue 19, phase 2)",
     "works": "works: its ablation and noise tables print fractions without intervals "
     "(issue 19, phase 2)",
 }
