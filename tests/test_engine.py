@@ -394,3 +394,23 @@ def test_the_paper_path_compiles_each_kernel_once():
         [sys.executable, "-c", ONE_SIGNATURE], capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == ""
+
+
+def test_the_named_groups_of_run_online_are_the_kernels_arguments_in_order():
+    """run_online unpacks Law, Detector and Outputs positionally into online_series: their
+    fields must be the kernel's parameters, in the kernel's order (a reordered field would
+    pass, say, tau_n as tau_s)."""
+    import inspect
+
+    from fdi_repro._engine import online
+
+    kernel = getattr(online.online_series, "py_func", online.online_series)
+    params = list(inspect.signature(kernel).parameters)
+    rename = {"loadings": "P", "window": "L"}
+    groups = (
+        ["y", "r", "na", "nb", "nk", "start", "arm_runs", "keep_from"]
+        + list(online.Law._fields)
+        + [rename.get(f, f) for f in online.Detector._fields]
+        + [f + "_out" for f in online.Outputs._fields]
+    )
+    assert groups == params

@@ -2,9 +2,16 @@
 (:mod:`~fdi_repro._engine.rls`), the sliding-window detector (:mod:`~fdi_repro._engine.window`)
 and the detection onset fed back to the RLS (``k_f``), for stacked rows of runs and limits
 (behind :func:`fdi_repro.schemes.paper.online.online_arx`).
+
+Callers go through :func:`run_online`, which takes the kernel's 41 arguments as four named
+groups (the ARX order and arming, :class:`Law`, :class:`Detector`, :class:`Outputs`) and fills
+the groups a caller does not use (:func:`detector_off`, :func:`estimates_only`): the kernel's
+flat positional signature is what numba compiles, and no caller spells it out.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import prange
@@ -13,7 +20,15 @@ from .jit import BoolArray, FloatArray, IntArray, _kernel
 from .rls import _law_table, _phase, _rls_update
 from .window import _alarm_update, _spe, _standardize_project, _t2, _window_step
 
-__all__ = ["online_series"]
+__all__ = [
+    "online_series",
+    "run_online",
+    "Law",
+    "Detector",
+    "Outputs",
+    "detector_off",
+    "estimates_only",
+]
 
 
 @_kernel(parallel=True)
@@ -158,3 +173,105 @@ def online_series(
                 cd_out[tr, k] = cd
                 q_out[tr, k] = q
                 tau_out[tr, k] = tau
+
+
+class Law(NamedTuple):
+    """The estimator's law, shared by every row: the initial covariance ``p0``, the forgetting
+    schedule in samples (:meth:`fdi_repro.ident.rls.ForgettingSchedule.kernel_args`, with
+    ``const_lam > 0`` for a constant ``lambda``), the release of the fault law
+    (``release_steps``; -1: never) and the wind-up guard ``trace_max``."""
+
+    p0: float
+    const_lam: float
+    Ts: float
+    tau_s: float
+    tau_n: float
+    tau_f: float
+    beta: float
+    startup_steps: int
+    recover_steps: int
+    release_steps: int
+    trace_max: float
+
+
+class Detector(NamedTuple):
+    """The window detector of ``G`` stacked limit groups: PCA standardisation and projection
+    (``mean``, ``inv_scale`` (m,), ``loadings`` (m, a), ``inv_eig`` (a,)), window length and
+    re-arming [samples], and per group (G,) the T² and Q limits, whether Q is computed,
+    whether onsets feed back to the RLS, and the row of the traced statistics (-1: none)."""
+
+    mean: FloatArray
+    inv_scale: FloatArray
+    loadings: FloatArray
+    inv_eig: FloatArray
+    window: int
+    rearm: int
+    limits: FloatArray
+    q_limits: FloatArray
+    q_on: BoolArray
+    feedback: BoolArray
+    trace: IntArray
+
+
+class Outputs(NamedTuple):
+    """The kernel's output arrays, written in place: ``theta`` (G N, K - keep_from, m),
+    ``scores`` (G N or 0, K - keep_from, a), the traced ``cd``, ``q``, ``tau`` (T N, K) and
+    ``fd``, ``onset`` (G N, K)."""
+
+    theta: FloatArray
+    scores: FloatArray
+    cd: FloatArray
+    q: FloatArray
+    tau: FloatArray
+    fd: BoolArray
+    onset: BoolArray
+
+
+def detector_off(m: int, window: int, rearm: int) -> Detector:
+    """A detector that never alarms (one group, infinite limits, no feedback, nothing
+    traced): the loop then runs the RLS's start-up and nominal law only."""
+    return Detector(
+        np.zeros(m),
+        np.ones(m),
+        np.eye(m, 1),
+        np.ones(1),
+        window,
+        rearm,
+        np.array([np.inf]),
+        np.array([np.inf]),
+        np.zeros(1, np.bool_),
+        np.zeros(1, np.bool_),
+        np.array([-1], np.int64),
+    )
+
+
+def estimates_only(N: int, K: int, keep_from: int, m: int) -> Outputs:
+    """Outputs of ``N`` runs with nothing traced and no scores: only ``theta`` (and the
+    unused alarm arrays) allocated."""
+    none = np.zeros((0, K))
+    return Outputs(
+        np.empty((N, K - keep_from, m)),
+        np.zeros((0, 0, 1)),
+        none,
+        none.copy(),
+        none.copy(),
+        np.empty((N, K), dtype=np.bool_),
+        np.empty((N, K), dtype=np.bool_),
+    )
+
+
+def run_online(
+    y: FloatArray,
+    r: FloatArray,
+    orders: tuple[int, int, int, int],
+    arm_runs: IntArray,
+    keep_from: int,
+    law: Law,
+    detector: Detector,
+    out: Outputs,
+) -> None:
+    """:func:`online_series` with its arguments in named groups: ``orders`` is the ARX
+    ``(na, nb, nk, start)``, ``arm_runs`` (N,) the arming sample of each run, the estimates
+    kept from sample ``keep_from`` on."""
+    na, nb, nk, start = orders
+    online_series(y, r, na, nb, nk, start, arm_runs, keep_from, *law, *detector, *out)

@@ -37,7 +37,11 @@ import numpy as np
 
 from .._validate import as_finite_array, check_int, check_positive, check_probability
 
-__all__ = ["ForgettingSchedule", "RLSResult", "RecursiveLeastSquares", "rls"]
+__all__ = ["ForgettingSchedule", "RLSResult", "RecursiveLeastSquares", "rls", "TRACE_MAX"]
+
+#: Default wind-up guard level of ``trace(P)`` (see the module docstring): the RLS of every
+#: scheme uses it, in the step-wise and whole-record estimators and in the on-line loop.
+TRACE_MAX = 1e8
 
 
 def _kernels() -> ModuleType:
@@ -335,7 +339,7 @@ class RecursiveLeastSquares:
         n = check_int(n_runs, "n_runs", minimum=1)
         self.forgetting = _forgetting(forgetting, Ts)
         p0 = check_positive(p0, "p0")
-        self.trace_max = check_positive(1e8 if trace_max is None else trace_max, "trace_max")
+        self.trace_max = check_positive(TRACE_MAX if trace_max is None else trace_max, "trace_max")
         if p0 * m > self.trace_max:
             raise ValueError(f"p0 * n_params = {p0 * m} exceeds trace_max = {self.trace_max}")
         self.theta = np.zeros((n, m))
@@ -497,7 +501,7 @@ def rls(
         raise ValueError(f"y is too short: {K} samples with start = {start}")
     f = _forgetting(forgetting, Ts)
     p0 = check_positive(p0, "p0")
-    trace_max = check_positive(1e8 if trace_max is None else trace_max, "trace_max")
+    trace_max = check_positive(TRACE_MAX if trace_max is None else trace_max, "trace_max")
     if p0 * m > trace_max:
         raise ValueError(f"p0 * n_params = {p0 * m} exceeds trace_max = {trace_max}")
     th0 = np.zeros((n, m))

@@ -18,7 +18,7 @@ from ..._engine import online as _online
 from ..._validate import check_int, check_positive
 from ...detect.limits import t2_limit, t2_limit_chi2, t2_limit_mean, t2_limit_paper, t2_limit_window
 from ...detect.pca import PCAModel, fit_pca
-from ...ident.rls import _schedule_args
+from ...ident.rls import TRACE_MAX, _schedule_args
 from ...loop.simulation import SimRecord
 from .config import DiagnosisConfig, _ScheduleArgs
 
@@ -124,41 +124,18 @@ def open_loop_estimates(
     if keep_from >= K:
         raise ValueError(f"keep_from must be < K = {K}, got {keep_from}")
     sched: _ScheduleArgs = _schedule_args(cfg.schedule_for(record.Ts))
-    theta = np.empty((N, K - keep_from, m))
-    no = np.zeros((0, K))
-    _online.online_series(
+    out = _online.estimates_only(N, K, keep_from, m)
+    _online.run_online(
         np.ascontiguousarray(record.y),
         np.ascontiguousarray(record.r),
-        order.na,
-        order.nb,
-        order.nk,
-        order.start,
-        np.full(N, K, dtype=np.int64),
+        (order.na, order.nb, order.nk, order.start),
+        np.full(N, K, dtype=np.int64),  # never armed
         keep_from,
-        float(cfg.p0),
-        *sched,
-        -1,
-        1e8,
-        np.zeros(m),
-        np.ones(m),
-        np.eye(m, 1),
-        np.ones(1),
-        cfg.window,
-        cfg.rearm,
-        np.array([np.inf]),
-        np.array([np.inf]),
-        np.zeros(1, bool),
-        np.zeros(1, bool),
-        np.array([-1]),
-        theta,
-        np.zeros((0, 0, 1)),
-        no,
-        no.copy(),
-        no.copy(),
-        np.empty((N, K), dtype=bool),
-        np.empty((N, K), dtype=bool),
+        _online.Law(float(cfg.p0), *sched, -1, TRACE_MAX),
+        _online.detector_off(m, cfg.window, cfg.rearm),
+        out,
     )
-    return theta
+    return out.theta
 
 
 def _check_fault_free(record: SimRecord, k0: int, k1: int, cfg: DiagnosisConfig) -> None:

@@ -16,7 +16,7 @@ from ..._engine import isolation as _isolation
 from ..._engine import online as _online
 from ..._validate import check_int
 from ...detect.pca import PCAModel
-from ...ident.rls import _schedule_args
+from ...ident.rls import TRACE_MAX, _schedule_args
 from ...isolate.influence_matrix import (
     InfluenceMatrix,
     direct_angles,
@@ -205,38 +205,28 @@ def online_arx(
     tau = np.empty((T * N, K))
     fd = np.empty((R, K), dtype=bool)
     onset = np.empty((R, K), dtype=bool)
-    _online.online_series(
+    _online.run_online(
         np.ascontiguousarray(record.y),
         np.ascontiguousarray(record.r),
-        order.na,
-        order.nb,
-        order.nk,
-        start,
+        (order.na, order.nb, order.nk, start),
         arm_runs,
         keep_from,
-        float(cfg.p0),
-        *sched,
-        cfg.release_steps(Ts),
-        1e8,
-        # fresh copies: a frozen model's read-only arrays would compile a second kernel
-        np.array(pca.mean, dtype=np.float64),
-        1.0 / pca.scale,
-        np.array(pca.loadings, dtype=np.float64),
-        1.0 / pca.eigenvalues[:a],
-        cfg.window,
-        cfg.rearm,
-        lim_g,
-        q_g,
-        qg,
-        fb_g,
-        trace_idx,
-        theta,
-        sc,
-        cd,
-        q,
-        tau,
-        fd,
-        onset,
+        _online.Law(float(cfg.p0), *sched, cfg.release_steps(Ts), TRACE_MAX),
+        _online.Detector(
+            # fresh copies: a frozen model's read-only arrays would compile a second kernel
+            np.array(pca.mean, dtype=np.float64),
+            1.0 / pca.scale,
+            np.array(pca.loadings, dtype=np.float64),
+            1.0 / pca.eigenvalues[:a],
+            cfg.window,
+            cfg.rearm,
+            lim_g,
+            q_g,
+            qg,
+            fb_g,
+            trace_idx,
+        ),
+        _online.Outputs(theta, sc, cd, q, tau, fd, onset),
     )
     return OnlineResult(
         theta=theta,
