@@ -32,6 +32,10 @@ chapters:
           - file: book/api/_engine/isolation
           - file: book/api/_engine/sequential
           - file: book/api/_engine/signatures
+          - file: book/api/_engine/linsolve
+          - file: book/api/_engine/selfnorm
+          - file: book/api/_engine/switchfit
+          - file: book/api/_engine/oefit
       - file: book/api/loop
         sections:
           - file: book/api/loop/plant

@@ -32,6 +32,14 @@ The kernels, by concept (one module each):
   magnitudes, the single-fault decision);
 * :mod:`~fdi_repro._engine.sequential`: CUSUMs and alarm episodes of the structured scheme;
 * :mod:`~fdi_repro._engine.signatures`: the switched fault responses of the fault signatures.
+* :mod:`~fdi_repro._engine.linsolve`: small dense solves and table interpolation of the GLR
+  scheme's kernels;
+* :mod:`~fdi_repro._engine.selfnorm`: the GLR scheme's self-normalised detection (on-line noise
+  levels, capped variance CUSUMs, re-arming) and the monitor of an accepted linear hypothesis;
+* :mod:`~fdi_repro._engine.switchfit`: the switched physical fault hypotheses of the GLR scheme
+  (state carried over the switch, nuisances profiled), their fits, scans and monitors;
+* :mod:`~fdi_repro._engine.oefit`: output-error fits with a free initial condition (the generic
+  plant hypothesis and one parameter family in OE form).
 
 Compiled code is cached on disk (``cache=True``): in ``_engine/__pycache__`` when the package
 directory is writable, otherwise in numba's user-wide cache or in ``NUMBA_CACHE_DIR`` (see the
