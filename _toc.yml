@@ -82,6 +82,16 @@ chapters:
           - file: book/api/schemes/signalpca
           - file: book/api/schemes/structured
           - file: book/api/schemes/structuredscheme
+          - file: book/api/schemes/glr
+            sections:
+              - file: book/api/schemes/glr/config
+              - file: book/api/schemes/glr/calibration
+              - file: book/api/schemes/glr/model
+              - file: book/api/schemes/glr/decision
+              - file: book/api/schemes/glr/plant
+              - file: book/api/schemes/glr/controller
+              - file: book/api/schemes/glr/schedule
+              - file: book/api/schemes/glr/scheme
           - file: book/api/schemes/variants
           - file: book/api/schemes/defaults
           - file: book/api/schemes/registry

@@ -28,5 +28,7 @@ Modules:
 * :mod:`~fdi_repro.schemes.structured`: a diagnosis that isolates on this benchmark
   (structured residuals, CUSUM, switched fault signatures);
 * :mod:`~fdi_repro.schemes.structuredscheme`: the structured scheme and its ablations as
-  registry schemes.
+  registry schemes;
+* :mod:`fdi_repro.schemes.glr`: the GLR scheme (issue 18): self-normalised re-arming detection,
+  isolation by continuous estimation of one physical parameter against a generic plant.
 """

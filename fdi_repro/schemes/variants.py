@@ -40,6 +40,9 @@ scheme                   what changes with respect to the paper's scheme
                          residuals, CUSUM detection, learned R signatures, "unknown"; and its
                          ablations ``structured-no-controller`` ... (one ingredient taken away,
                          :data:`fdi_repro.schemes.structured.ABLATIONS`)
+``glr``                  self-normalised re-arming CUSUMs, isolation by continuous estimation of
+                         one physical parameter against a generic plant, "unknown"
+                         (:mod:`fdi_repro.schemes.glr`, issue 18)
 =======================  ===============================================================
 
 :data:`DEFAULT_VARIANTS` are the schemes a Monte Carlo compares by default.
@@ -52,6 +55,7 @@ from functools import partial
 from typing import Any
 
 from .defaults import DEFAULT_VARIANTS as _DEFAULTS
+from .glr.scheme import GLRScheme
 from .paper.scheme import PaperScheme
 from .signalpca import SignalPCAScheme
 from .structured import ABLATIONS
@@ -66,73 +70,84 @@ def _paper(name: str, description: str, **settings: Any) -> Callable[..., PaperS
 
 #: ``(name, factory)`` of every scheme of the package, in the order of the tables.
 BUILTIN: tuple[tuple[str, Callable[..., Any]], ...] = (
-    ("paper", _paper("paper", PaperScheme.description)),
     (
-        "projection",
-        _paper(
-            "projection", "isolation by the largest projection, eq. (14)", isolation="projection"
+        ("paper", _paper("paper", PaperScheme.description)),
+        (
+            "projection",
+            _paper(
+                "projection",
+                "isolation by the largest projection, eq. (14)",
+                isolation="projection",
+            ),
         ),
-    ),
-    ("secant", _paper("secant", "secant influence vectors (x1.5 chord)", influence="secant")),
-    (
-        "limit-mean",
-        _paper(
-            "limit-mean", "T2 limit for the mean of L independent observations", threshold="mean"
+        ("secant", _paper("secant", "secant influence vectors (x1.5 chord)", influence="secant")),
+        (
+            "limit-mean",
+            _paper(
+                "limit-mean",
+                "T2 limit for the mean of L independent observations",
+                threshold="mean",
+            ),
         ),
-    ),
-    (
-        "limit-window",
-        _paper(
+        (
             "limit-window",
-            "T2 limit of the window mean, autocorrelation of the estimates",
-            threshold="window",
+            _paper(
+                "limit-window",
+                "T2 limit of the window mean, autocorrelation of the estimates",
+                threshold="window",
+            ),
         ),
-    ),
-    ("limit-chi2", _paper("limit-chi2", "T2 limit chi2_alpha(a)", threshold="chi2")),
-    (
-        "no-feedback",
-        _paper(
+        ("limit-chi2", _paper("limit-chi2", "T2 limit chi2_alpha(a)", threshold="chi2")),
+        (
             "no-feedback",
-            "VFF start-up and nominal law, detection not fed back to the RLS",
-            feedback=False,
+            _paper(
+                "no-feedback",
+                "VFF start-up and nominal law, detection not fed back to the RLS",
+                feedback=False,
+            ),
         ),
-    ),
-    (
-        "constant-forgetting",
-        _paper("constant-forgetting", "constant lambda = 1 - Ts/120 s", memory=120.0),
-    ),
-    ("t2+q", _paper("t2+q", "alarm on T2 or Q (SPE, window-mean limit)", q=True)),
-    ("signal-pca", SignalPCAScheme),
-    (
-        "settled-arming",
-        _paper(
+        (
+            "constant-forgetting",
+            _paper("constant-forgetting", "constant lambda = 1 - Ts/120 s", memory=120.0),
+        ),
+        ("t2+q", _paper("t2+q", "alarm on T2 or Q (SPE, window-mean limit)", q=True)),
+        ("signal-pca", SignalPCAScheme),
+        (
             "settled-arming",
-            "paper, each run armed when its estimator has settled",
-            arming="settled",
+            _paper(
+                "settled-arming",
+                "paper, each run armed when its estimator has settled",
+                arming="settled",
+            ),
         ),
-    ),
-    ("structured", StructuredScheme),
-    (
-        "mahalanobis",
-        _paper(
+        ("structured", StructuredScheme),
+        (
             "mahalanobis",
-            "paper detection, Mahalanobis GLR isolation of Delta theta(k) "
-            "(not yet / unknown states), central templates",
-            isolation="mahalanobis",
+            _paper(
+                "mahalanobis",
+                "paper detection, Mahalanobis GLR isolation of Delta theta(k) "
+                "(not yet / unknown states), central templates",
+                isolation="mahalanobis",
+            ),
         ),
-    ),
-    (
-        "mahalanobis-secant",
-        _paper(
+        (
             "mahalanobis-secant",
-            "paper detection, Mahalanobis GLR isolation, secant (x1.5) templates",
-            isolation="mahalanobis",
-            influence="secant",
+            _paper(
+                "mahalanobis-secant",
+                "paper detection, Mahalanobis GLR isolation, secant (x1.5) templates",
+                isolation="mahalanobis",
+                influence="secant",
+            ),
         ),
-    ),
-) + tuple(
-    (name, partial(StructuredScheme, name=name, description=f"structured, {what}", ablation=name))
-    for name, what in ABLATIONS.items()
+    )
+    + tuple(
+        (
+            name,
+            partial(StructuredScheme, name=name, description=f"structured, {what}", ablation=name),
+        )
+        for name, what in ABLATIONS.items()
+    )
+    + (("glr", GLRScheme),)
 )
 
 #: The schemes a Monte Carlo compares by default (:mod:`fdi_repro.schemes.defaults`: the
