@@ -45,6 +45,7 @@ chapters:
           - file: book/api/loop/simulation
           - file: book/api/loop/tuning
           - file: book/api/loop/linear
+          - file: book/api/loop/conditions
           - file: book/api/loop/scenarios
           - file: book/api/loop/suites
       - file: book/api/ident

@@ -20,7 +20,8 @@ scenarios (one per argument; quote them in the shell):
   R*1.5@600..800+Kp*0.75@900    one fault after the other
   conditions after commas:      noise*S, dither*S (variance scales), reference=R,
                                 reference=R@T (a step), load=L[@T] (load torque, N m),
-                                da_bits=B (D/A resolution), duration=D [s]
+                                da_bits=B (D/A resolution), duration=D [s],
+                                model=P*F[:P*F...] (schemes fitted on a wrong model)
   e.g. nominal,noise*3   R*1.5,reference=0.4,dither*0.5   Kp*0.75,load=0.005@600
 parameters: Km Kb L R J Kf (motor), Kp Ti sensor_gain actuator_gain (loop); factors > 0 and
 != 1; times in seconds inside the run; '×' is read as '*'.  A Monte Carlo runs every

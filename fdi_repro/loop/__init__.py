@@ -17,6 +17,8 @@ Modules, in the order of the data flow:
 * :mod:`~fdi_repro.loop.tuning`: relay-feedback auto-tuning with Ziegler–Nichols rules;
 * :mod:`~fdi_repro.loop.linear`: the linear closed loop (state matrix and maps, spectral radius,
   exact ultimate gain);
+* :mod:`~fdi_repro.loop.conditions`: the operating conditions of a scenario (noise, dither,
+  reference, load, D/A, the model the schemes are fitted on);
 * :mod:`~fdi_repro.loop.scenarios`: the scenarios of the evaluations (fault schedules and
   operating conditions, their spelling and their truth) and the seeds of their runs;
 * :mod:`~fdi_repro.loop.suites`: suites of scenarios read from TOML files.

@@ -18,6 +18,8 @@ TOML suites of :mod:`fdi_repro.loop.suites`)::
     R*1.5,reference=0.4          reference level 0.4 (``reference=0.6@600``: a step at 600 s),
     R*1.5,load=0.05@600          a load torque of 0.05 N m from 600 s (``load=0.05``: from 0 s),
     R*1.5,da_bits=12             a 12-bit D/A converter,
+    R*1.5,model=R*1.1:Km*0.9     the schemes fitted on a model whose R is 10 % high and Km 10 %
+                                 low (the true loop unchanged: "no precise model is needed"),
     R*1.5,duration=1500          a run of 1500 s
 
 ``×`` is read as ``*``.  Parameters: the motor's (``Km, Kb, L, R, J, Kf``) and the loop's
@@ -51,13 +53,13 @@ from functools import lru_cache
 import numpy as np
 
 from .._validate import check_int, check_positive
+from .conditions import Conditions, _num
 from .discrete import run_plan
 from .simulation import FAULT_PARAMETERS, Fault, LoopConfig
 
 __all__ = [
     "FAULT_TIME",
     "FaultProfile",
-    "Conditions",
     "Scenario",
     "ScenarioSpec",
     "parse_scenario",
@@ -77,13 +79,6 @@ def fault_label(parameter: str | None, sign: int) -> str:
     if parameter is None or sign == 0:
         return "none"
     return f"{parameter}{'+' if sign > 0 else '-'}"
-
-
-def _num(x: float) -> str:
-    """Shortest spelling of ``x`` that reads back to the same float (``840``, ``1.2345678``)."""
-    if x == int(x) and abs(x) < 1e15:
-        return str(int(x))
-    return repr(float(x))
 
 
 @dataclass(frozen=True)
@@ -162,89 +157,6 @@ class FaultProfile:
     def in_force(self, t: float, fault_time: float = FAULT_TIME) -> bool:
         """Whether the fault acts at time ``t`` [s] (from its start, before its end)."""
         return self.start(fault_time) <= t and (self.end is None or t < self.end)
-
-
-@dataclass(frozen=True)
-class Conditions:
-    """Operating conditions of a scenario, relative to the base loop it is applied to.
-
-    Parameters
-    ----------
-    noise, dither : float
-        Scales (>= 0) of the sensor-noise and dither variances (1: the base's).
-    reference : float or None
-        Reference level (None: the base's).
-    duration : float or None
-        Run length [s] (None: the base's).
-    reference_steps : tuple of (float, float)
-        Reference steps ``(time [s], level)``
-        (:attr:`~fdi_repro.loop.simulation.LoopConfig.reference_steps`).
-    load : tuple of (float, float)
-        Load torque levels ``(time [s], T_L [N m])``
-        (:attr:`~fdi_repro.loop.simulation.LoopConfig.load_torque`).
-    da_bits : int or None
-        D/A resolution (None: ideal).
-    """
-
-    noise: float = 1.0
-    dither: float = 1.0
-    reference: float | None = None
-    duration: float | None = None
-    reference_steps: tuple[tuple[float, float], ...] = ()
-    load: tuple[tuple[float, float], ...] = ()
-    da_bits: int | None = None
-
-    def __post_init__(self) -> None:
-        for name in ("noise", "dither"):
-            object.__setattr__(
-                self, name, check_positive(getattr(self, name), name, allow_zero=True)
-            )
-        if self.duration is not None:
-            object.__setattr__(self, "duration", check_positive(self.duration, "duration"))
-        # the loop's own validation, on a throw-away configuration (names the field)
-        probe = LoopConfig(
-            reference=0.5 if self.reference is None else self.reference,
-            reference_steps=self.reference_steps,
-            load_torque=self.load,
-            da_bits=self.da_bits,
-        )
-        if self.reference is not None:
-            object.__setattr__(self, "reference", probe.reference)
-        object.__setattr__(self, "reference_steps", probe.reference_steps)
-        object.__setattr__(self, "load", probe.load_torque)
-        object.__setattr__(self, "da_bits", probe.da_bits)
-
-    @property
-    def specs(self) -> tuple[str, ...]:
-        """The canonical spelling of each condition that differs from the base, in the
-        grammar's order."""
-        out = [
-            f"{n}*{_num(v)}" for n, v in (("noise", self.noise), ("dither", self.dither)) if v != 1
-        ]
-        if self.reference is not None:
-            out.append(f"reference={_num(self.reference)}")
-        out += [f"reference={_num(v)}@{_num(t)}" for t, v in self.reference_steps]
-        out += [f"load={_num(v)}" + (f"@{_num(t)}" if t else "") for t, v in self.load]
-        if self.da_bits is not None:
-            out.append(f"da_bits={self.da_bits}")
-        if self.duration is not None:
-            out.append(f"duration={_num(self.duration)}")
-        return tuple(out)
-
-    def apply(self, base: LoopConfig) -> LoopConfig:
-        """``base`` under these conditions (``base`` itself when they are the defaults)."""
-        if self == Conditions():
-            return base
-        return replace(
-            base,
-            noise_var=base.noise_var * self.noise,
-            dither_var=base.dither_var * self.dither,
-            reference=base.reference if self.reference is None else self.reference,
-            duration=base.duration if self.duration is None else self.duration,
-            reference_steps=self.reference_steps or base.reference_steps,
-            load_torque=self.load or base.load_torque,
-            da_bits=base.da_bits if self.da_bits is None else self.da_bits,
-        )
 
 
 @dataclass(frozen=True)
@@ -448,7 +360,15 @@ _FAULT = re.compile(
 )
 _CONDITION = re.compile(r"(?P<k>[A-Za-z_]\w*)\s*(?P<op>[*=])\s*(?P<v>[^@]*?)(?:@(?P<t>.*))?")
 #: The conditions of the grammar, as written.
-CONDITIONS = ("noise*S", "dither*S", "reference=R[@T]", "load=L[@T]", "da_bits=B", "duration=D")
+CONDITIONS = (
+    "noise*S",
+    "dither*S",
+    "reference=R[@T]",
+    "load=L[@T]",
+    "da_bits=B",
+    "model=P*F[:P*F...]",
+    "duration=D",
+)
 
 
 def _number(text: str | None, what: str) -> float:
@@ -488,6 +408,17 @@ def _fault(term: str) -> FaultProfile:
     return FaultProfile(par, factor, time, ramp, end)
 
 
+def _model_term(term: str) -> tuple[str, float]:
+    """``P*F`` of the ``model`` condition."""
+    p, star, f = term.strip().partition("*")
+    if not star or not p.strip():
+        raise ValueError(f"bad model term {term.strip()!r}; write model=P*F[:P*F...]")
+    factor = _number(f, f"model factor of {p.strip()}")
+    if factor <= 0:
+        raise ValueError(f"model factor of {p.strip()} must be > 0, got {f.strip()!r}")
+    return p.strip(), factor
+
+
 def _conditions(parts: Sequence[str]) -> Conditions:
     kw: dict[str, object] = {}
     steps: list[tuple[float, float]] = []
@@ -503,6 +434,7 @@ def _conditions(parts: Sequence[str]) -> Conditions:
             ("load", "=", False),
             ("load", "=", True),
             ("da_bits", "=", False),
+            ("model", "=", False),
             ("duration", "=", False),
         }
         if m is None or key not in ok:
@@ -512,6 +444,8 @@ def _conditions(parts: Sequence[str]) -> Conditions:
             if not m["v"].strip().isdigit():
                 raise ValueError(f"bad da_bits {m['v'].strip()!r} (an integer 1 to 52)")
             value: object = int(m["v"])
+        elif k == "model":
+            value = tuple(_model_term(t) for t in m["v"].split(":"))
         else:
             value = _number(m["v"], k)
         if k == "reference" and m["t"] is not None:

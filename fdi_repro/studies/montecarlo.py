@@ -74,7 +74,7 @@ import signal
 import tempfile
 import threading
 import time
-from collections.abc import Iterable, Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -163,6 +163,13 @@ class MonteCarloPlan:
         Confusion-matrix horizons after detection [s] (the end of the run is added).
     tail : float
         Averaging time of the final magnitude and angles [s].
+    mismatched : mapping of model condition to mapping of str to model
+        The schemes' models fitted on the loop of each scenario ``model`` condition
+        (:attr:`fdi_repro.loop.conditions.Conditions.model`: signatures learned on a model off
+        from the true loop, the training record the true loop's), by condition, then scheme
+        name.  A scheme missing from a condition's mapping cannot be built on that model (the
+        paper's influence study needs a steady state inside the actuator range) and has no
+        rows for its scenarios.
     """
 
     setup: Setup
@@ -175,6 +182,15 @@ class MonteCarloPlan:
     fault_time: float = FAULT_TIME
     horizons: tuple[float, ...] = (1.0, 30.0, 120.0)
     tail: float = 30.0
+    mismatched: Mapping[tuple[tuple[str, float], ...], Mapping[str, Any]] = field(
+        default_factory=dict
+    )
+
+    def models_for(self, scenario: Scenario) -> Mapping[str, Any]:
+        """The models that diagnose ``scenario``'s runs: :attr:`models`, or those fitted on its
+        ``model`` condition (:attr:`mismatched`)."""
+        key = scenario.conditions.model
+        return self.mismatched[key] if key else self.models
 
     @property
     def loop(self) -> LoopConfig:
@@ -333,6 +349,44 @@ def fit_models(
     return {s.name: models[s.name] for s in schemes}
 
 
+def _fit_mismatched(
+    schemes: Sequence[Scheme], training, loop: LoopConfig, s: Setup, approx: LoopConfig
+) -> dict[str, Any]:
+    """The schemes' models fitted on the approximate loop ``approx`` (the training record the
+    true loop's), one family at a time; a family that cannot be built on ``approx`` (its
+    off-line study simulates a perturbed loop outside the actuator range, say) is left out."""
+    groups: dict[Any, list[Scheme]] = {}
+    for v in schemes:
+        fam = getattr(v, "family", None)
+        groups.setdefault(("alone", v.name) if fam is None else fam, []).append(v)
+    models: dict[str, Any] = {}
+    for fam, members in groups.items():
+        try:
+            if isinstance(fam, PaperFamily):
+                sm = setup(
+                    loop=approx,
+                    diagnosis=s.diagnosis,
+                    parameters=tuple(s.imx.names),
+                    influence=s.influence_spec,
+                    nominal_record=training,
+                    theta_nom=s.theta_nom,
+                )
+                sec = sm.influence.secant["1.5"]
+                base = PaperBase.create(
+                    sm.diagnosis,
+                    sm.nominal,
+                    sm.imx,
+                    InfluenceMatrix(sec.Omega, sec.names),
+                    training,
+                )
+                models.update(fit_models(members, training, approx, base))
+            else:
+                models.update(fit_models(members, training, approx))
+        except ValueError:
+            continue
+    return {v.name: models[v.name] for v in schemes if v.name in models}
+
+
 def build_plan(
     scenarios: str | Scenario | Iterable[ScenarioSpec] = DEFAULT_SCENARIOS,
     variants: str | Scheme | Iterable[str | Scheme] = DEFAULT_VARIANTS,
@@ -385,9 +439,17 @@ def build_plan(
                 f"scenarios: {sc.name!r}: a Monte Carlo runs every scenario for the set-up's "
                 f"{loop.duration:g} s (give the set-up's loop that duration instead)"
             )
+    approx = {}
+    for sc in scen:  # the models of the scenarios' model conditions, checked now
+        if sc.conditions.model and sc.conditions.model not in approx:
+            try:
+                approx[sc.conditions.model] = sc.conditions.model_loop(loop)
+            except ValueError as exc:
+                raise ValueError(f"scenarios: {sc.name!r}: {exc}") from None
     training = simulate(loop, [cfg.training_seed])
     sec = s.influence.secant["1.5"]
     base = PaperBase.create(cfg, s.nominal, s.imx, InfluenceMatrix(sec.Omega, sec.names), training)
+    mismatched = {k: _fit_mismatched(var, training, loop, s, a) for k, a in approx.items()}
     return MonteCarloPlan(
         setup=s,
         scenarios=scen,
@@ -397,6 +459,7 @@ def build_plan(
         roc=bool(roc),
         roc_window=roc_window,
         fault_time=fault_time,
+        mismatched=mismatched,
     )
 
 
@@ -437,16 +500,22 @@ def run_chunk(
     si = np.asarray(scenario_index, dtype=np.int64)
     ri = np.asarray(run_index, dtype=np.int64)
     scen = [plan.scenarios[i] for i in si]
+    keys = {sc.conditions.model for sc in scen}
+    if len(keys) != 1:
+        raise ValueError("scenario_index: a chunk's scenarios must share their model condition")
+    mismatch = bool(next(iter(keys)))
+    models = plan.models_for(scen[0])
+    variants = tuple(v for v in plan.variants if v.name in models)
     seeds = [run_seed(seed, int(i)) for i in ri]
     dg = diagnose_runs(
         [sc.config(plan.loop, plan.fault_time) for sc in scen],
         seeds,
-        plan.variants,
-        plan.models,
+        variants,
+        models,
         plan.arm,
         scenarios=scen,
         keep_from=plan.keep_from,
-        statistics=plan.roc,
+        statistics=plan.roc and not mismatch,  # the ROC is the true model's
         horizons=plan.horizons,
         tail_s=plan.tail,
     )
@@ -469,7 +538,7 @@ def run_chunk(
     del results, dg
     # ---- score columns of each scheme (its own statistic's ROC scores)
     nan = (np.full(n, np.nan),) * 3
-    for v in plan.variants:
+    for v in variants:
         c = out["variants"][v.name]
         pre, post, _ = out["roc"].get(getattr(v, "statistic", None), nan)
         c["score_nominal_region"] = pre
@@ -664,9 +733,13 @@ def run_montecarlo(
     si_all = np.repeat(np.arange(S), n_runs)
     ri_all = np.tile(np.arange(n_runs), S)
     total = si_all.size
+    # chunks never mix scenarios fitted on different models (Conditions.model)
+    model_of = [sc.conditions.model for sc in plan.scenarios]
+    bounds = [0] + [j * n_runs for j in range(1, S) if model_of[j] != model_of[j - 1]] + [total]
     tasks = [
-        (si_all[a : a + chunk_size], ri_all[a : a + chunk_size], seed)
-        for a in range(0, total, chunk_size)
+        (si_all[a : min(a + chunk_size, b)], ri_all[a : min(a + chunk_size, b)], seed)
+        for lo, b in zip(bounds[:-1], bounds[1:])
+        for a in range(lo, b, chunk_size)
     ]
     bar = _progress(total, progress)
     t0 = time.perf_counter()
@@ -745,30 +818,47 @@ def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chu
         "run": ri_all.astype(np.int64),
         "seed": seeds,
     }
+    offsets = np.cumsum([0] + [len(r["seed"]) for r in results])
     parts = []
     for v in plan.variant_names:
+        # the chunks that ran v: all but those on a model v could not be fitted on
+        have = [c for c, r in enumerate(results) if v in r["variants"]]
+        if not have:
+            continue
+        rows = np.concatenate([np.arange(offsets[c], offsets[c + 1]) for c in have])
         part = {
-            k: np.concatenate([r["variants"][v][k] for r in results])
-            for k in results[0]["variants"][v]
+            k: np.concatenate([results[c]["variants"][v][k] for c in have])
+            for k in results[have[0]]["variants"][v]
         }
-        part.update(base)
-        part["variant"] = np.full(si_all.size, v, dtype=object)
+        part.update({k: col[rows] for k, col in base.items()})
+        part["variant"] = np.full(rows.size, v, dtype=object)
         parts.append(part)
     keys = list(dict.fromkeys(k for part in parts for k in part))
     table: dict = {}
     for part in parts:
         for k in keys:
             # a column a scheme does not have (e.g. the angles of a detection-only scheme)
-            table.setdefault(k, []).append(part[k] if k in part else np.full(si_all.size, np.nan))
+            n_part = part["variant"].size
+            table.setdefault(k, []).append(part[k] if k in part else np.full(n_part, np.nan))
     table = {k: np.concatenate(v) for k, v in table.items()}
     order = list(COLUMNS) + sorted(k for k in table if k not in COLUMNS)
     table = {k: table[k] for k in order if k in table}
+    # the ROC is the true model's: the chunks of scenarios without a model condition
+    true_model = [
+        c for c, r in enumerate(results) if not plan.scenarios[si_all[offsets[c]]].conditions.model
+    ]
+    with_roc = [results[c] for c in true_model]
+    roc_rows = (
+        np.concatenate([np.arange(offsets[c], offsets[c + 1]) for c in true_model])
+        if true_model
+        else np.zeros(0, dtype=np.int64)
+    )
     roc = {
         m: {
-            key: np.concatenate([r["roc"][m][j] for r in results])
+            key: np.concatenate([r["roc"][m][j] for r in with_roc])
             for j, key in enumerate(ROC_PARTS)
         }
-        for m in results[0]["roc"]
+        for m in (with_roc[0]["roc"] if with_roc else {})
     }
     return MonteCarloResult(
         plan=plan,
@@ -776,9 +866,9 @@ def _assemble(plan, n_runs, seed, si_all, ri_all, results, elapsed, workers, chu
         seed=seed,
         table=table,
         roc=roc,
-        roc_scenario=scen_names,
+        roc_scenario=scen_names[roc_rows],
         elapsed_s=elapsed,
         workers=workers,
         chunk_size=chunk_size,
-        roc_limits=dict(results[0]["roc_limits"]),
+        roc_limits=dict(with_roc[0]["roc_limits"]) if with_roc else {},
     )

@@ -79,7 +79,8 @@ def _roc_summary(result: MonteCarloResult) -> dict[str, Any]:
     if not nominal.any():
         return {"note": "no 'nominal' scenario: no false-alarm reference, ROC skipped"}
     ops = result.roc_limits
-    fault_names = [s.name for s in plan.scenarios if s.is_fault]
+    # the ROC is the true model's (montecarlo._assemble): no scenario with a model condition
+    fault_names = [s.name for s in plan.scenarios if s.is_fault and not s.conditions.model]
     out: dict[str, Any] = {}
     for m, sc in result.roc.items():
         neg = sc["nominal_region"][nominal]
@@ -189,6 +190,10 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
             m = sel & (T["scenario"] == s.name)
             truth = str(T["true_label"][m][0]) if m.any() else s.label
             d: dict[str, Any] = {"n_runs": int(m.sum()), "label": truth, "truth": truth}
+            if not m.any():  # a scheme that could not be fitted on the scenario's model
+                d["note"] = "not fitted on this scenario's model: no runs"
+                vs["scenarios"][s.name] = d
+                continue
             fa = M.false_alarm_rate(T["false_alarms"][m], T["monitored_nominal_s"][m])
             d["false_alarms_per_hour"] = fa["per_hour"]
             d["fraction_runs_with_false_alarm"] = fa["fraction_runs"]
