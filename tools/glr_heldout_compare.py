@@ -29,6 +29,10 @@ from pathlib import Path
 NAMED = ("R+", "R-", "Kp+", "Kp-")
 
 
+def _same(a: dict | None, b: dict | None) -> bool:
+    return a is not None and b is not None and (a["k"], a["n"]) == (b["k"], b["n"])
+
+
 def _kn(d: dict | None) -> str:
     return "-" if d is None else f"{d['k']}/{d['n']}"
 
@@ -61,21 +65,20 @@ def _rows(name: str, kind: str, res: dict, pkg: dict) -> list[tuple[str, str, st
     plain = not drift and not seq
     det = _pkg(pkg, "detected_120s")
     rd = res.get("detected")
-    out.append(("detected 120 s", _kn(rd), _kn(det), plain and rd is not None and det == rd))
+    tag = "" if plain else " (def)"
+    out.append(("detected 120 s" + tag, _kn(rd), _kn(det), _same(rd, det)))
     truth = pkg["truth"]
     if truth in NAMED:
         c = _pkg(pkg, "correct_120s")
         rc = res.get("correct")
-        tag = "correct 120 s" + ("" if plain else " (def)")
-        out.append((tag, _kn(rc), _kn(c), plain and rc is not None and c == rc))
+        out.append(("correct 120 s" + tag, _kn(rc), _kn(c), _same(rc, c)))
         w = _labels(pkg, lambda k: k in NAMED and k != truth)
         rw = res.get("wrong")
-        out.append(("wrong 120 s", _kn(rw), _kn(w), plain and rw is not None and rw["k"] == w["k"]))
+        out.append(("wrong 120 s" + tag, _kn(rw), _kn(w), _same(rw, w)))
     else:
         w = _labels(pkg, lambda k: k in NAMED)
         rw = res.get("wrong")
-        tag = "single label 120 s" + ("" if plain else " (def)")
-        out.append((tag, _kn(rw), _kn(w), plain and rw is not None and rw["k"] == w["k"]))
+        out.append(("single label 120 s" + tag, _kn(rw), _kn(w), _same(rw, w)))
     if not plain:
         e = _pkg(pkg, "correct_end")
         out.append(("correct at end (pkg)", "-", _kn(e), True))
