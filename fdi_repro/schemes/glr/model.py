@@ -40,7 +40,7 @@ class GLRModel:
         The approximate loop calibrated to ``oe``.
     approx : LoopConfig
         The approximate loop the scheme was given.
-    families : tuple of Family
+    families : tuple of fdi_repro.schemes.glr.calibration.Family
         One per plant parameter of ``config.parameters``, in order.
     names : tuple of str
         ``config.parameters``: the names of the codes ``+-(j + 1)``.
