@@ -33,6 +33,10 @@ chapters:
           - file: book/api/_engine/isolation
           - file: book/api/_engine/sequential
           - file: book/api/_engine/signatures
+          - file: book/api/_engine/linsolve
+          - file: book/api/_engine/selfnorm
+          - file: book/api/_engine/switchfit
+          - file: book/api/_engine/oefit
       - file: book/api/loop
         sections:
           - file: book/api/loop/plant
@@ -42,6 +46,7 @@ chapters:
           - file: book/api/loop/simulation
           - file: book/api/loop/tuning
           - file: book/api/loop/linear
+          - file: book/api/loop/conditions
           - file: book/api/loop/scenarios
           - file: book/api/loop/suites
       - file: book/api/ident
@@ -79,6 +84,16 @@ chapters:
           - file: book/api/schemes/signalpca
           - file: book/api/schemes/structured
           - file: book/api/schemes/structuredscheme
+          - file: book/api/schemes/glr
+            sections:
+              - file: book/api/schemes/glr/config
+              - file: book/api/schemes/glr/calibration
+              - file: book/api/schemes/glr/model
+              - file: book/api/schemes/glr/decision
+              - file: book/api/schemes/glr/plant
+              - file: book/api/schemes/glr/controller
+              - file: book/api/schemes/glr/schedule
+              - file: book/api/schemes/glr/scheme
           - file: book/api/schemes/variants
           - file: book/api/schemes/defaults
           - file: book/api/schemes/registry
