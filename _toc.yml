@@ -108,6 +108,7 @@ chapters:
           - file: book/api/studies/summary
           - file: book/api/studies/stored
           - file: book/api/studies/dither
+          - file: book/api/studies/heldout
           - file: book/api/studies/readingaxes
           - file: book/api/studies/readings
           - file: book/api/studies/readingrunner

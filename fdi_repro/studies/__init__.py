@@ -20,6 +20,8 @@ Modules:
   read back against their plan (the studies a chapter loads instead of simulating);
 * :mod:`~fdi_repro.studies.dither`: the diagnosis against the dither level (the paper's "rich
   input signal");
+* :mod:`~fdi_repro.studies.heldout`: the targets of a diagnosis judged on a held-out suite
+  (issue 18): scenarios grouped by what they are, the worst of each group against its bound;
 * :mod:`~fdi_repro.studies.readingaxes`, :mod:`~fdi_repro.studies.readings`,
   :mod:`~fdi_repro.studies.readingrunner`, :mod:`~fdi_repro.studies.readingsearch`,
   :mod:`~fdi_repro.studies.readingfiles`: which reading of the paper? the space of readings
