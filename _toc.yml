@@ -16,6 +16,7 @@ chapters:
   - file: book/readings
   - file: book/beyond
   - file: book/works
+  - file: book/heldout
   - file: book/api
     # One page per module, in the order of the data flow, grouped by stage: a stage's page is its
     # subpackage (its docstring), with the modules as sections.  Each book/api/<path> page is
