@@ -107,6 +107,9 @@ sphinx:
     # packages apart; the index entries are ASCII Python names).  The status icons of the
     # Results and Report chapters are emoji that no TeX font has: drawn with pifont instead.
     latex_use_xindy: false
+    # The PDF leaves the module pages out (_ext/pdf_scope.py), so it has no Python module index
+    # either: its entries would point at pages that are not there ("??").
+    latex_domain_indices: false
     latex_elements:
       papersize: a4paper
       preamble: |
