@@ -326,28 +326,31 @@ def _pct_ci(d: Mapping[str, Any], key: str) -> str:
 
 
 def headline(summary: Mapping[str, Any]) -> str:
-    """A few lines for the terminal: false alarms of every variant, the paper's per scenario."""
+    """A few lines for the terminal: per scheme its false alarms (the ``nominal`` scenario's
+    runs, or every run before its fault when the plan has no ``nominal``) and its row per
+    fault scenario."""
     lines = []
     n = summary["config"]["runs_per_scenario"]
     for v, d in summary["variants"].items():
-        fa = d.get("false_alarms", {}).get("nominal_runs")
+        alarms = d.get("false_alarms", {})
+        fa = alarms.get("nominal_runs") or alarms.get("all_runs_before_fault")
+        which = "fault-free runs" if "nominal_runs" in alarms else "runs, before their fault"
         fa_txt = (
             f"false alarms {fa['per_hour']:.3g}/h, {fa['fraction_runs']:.0%} "
             f"[{fa['fraction_runs_ci'][0]:.0%}, {fa['fraction_runs_ci'][1]:.0%}] of "
-            f"{fa['n_runs']} fault-free runs"
+            f"{fa['n_runs']} {which}"
             if fa
             else ""
         )
         lines.append(f"{v}: {fa_txt}")
-        if v != "paper":
+        rows = [(nm, s) for nm, s in d["scenarios"].items() if "detection_delay_s" in s]
+        if not rows:
             continue
         lines.append(
             f"  {'scenario':<16} {'detected':>16} {'median delay':>12} "
             f"{'correct 120 s after detection':>30} {'magnitude':>10}"
         )
-        for nm, s in d["scenarios"].items():
-            if "detection_delay_s" not in s:
-                continue
+        for nm, s in rows:
             med = s["detection_delay_s"]["median"]
             mag = s.get("magnitude", {}).get("mean")
             lines.append(
