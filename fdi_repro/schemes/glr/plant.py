@@ -165,6 +165,28 @@ def _fam_switch(ctx, j, t_s, t_cands, c, Fs, st, n_r=1, warm=True, use_q=False):
     cfg = model.config
     key = ("sw", j)
     tabs, xms, yms, Fq = family_arrays(ctx, j, Fs, st["s2"], use_q)
+
+    def fit(t0: int, l0: float, end: int, iterations: int) -> tuple[float, float]:
+        """The switched fit of family ``j`` from ``t0`` (start ``l0``) over ``[t_s, end]``."""
+        return switch_fit_q(
+            ctx.r0,
+            ctx.ua,
+            yms,
+            np.ascontiguousarray(xms[:, t0]),
+            tabs,
+            fam.L0,
+            fam.dL,
+            l0,
+            t0,
+            float(n_r),
+            end,
+            iterations,
+            ctx.Sn,
+            Fq,
+            _pre(ctx, t_s, t0),
+            fam.hstep,
+        )
+
     fits = []
     starts = []
     if warm and key in st and st[key][2] == n_r:
@@ -199,24 +221,7 @@ def _fam_switch(ctx, j, t_s, t_cands, c, Fs, st, n_r=1, warm=True, use_q=False):
             if t0 >= kend - 1:
                 continue
             l0 = float(_LAMS[int(np.argmin(sc[i]))])
-            lam, Q = switch_fit_q(
-                ctx.r0,
-                ctx.ua,
-                yms,
-                np.ascontiguousarray(xms[:, t0]),
-                tabs,
-                fam.L0,
-                fam.dL,
-                l0,
-                t0,
-                float(n_r),
-                kend,
-                4,
-                ctx.Sn,
-                Fq,
-                _pre(ctx, t_s, t0),
-                fam.hstep,
-            )
+            lam, Q = fit(t0, l0, kend, 4)
             short.append((Q, t0, lam))
         short.sort()
         starts = [(t0, lam) for _, t0, lam in short[:2]]
@@ -224,24 +229,7 @@ def _fam_switch(ctx, j, t_s, t_cands, c, Fs, st, n_r=1, warm=True, use_q=False):
             i = int(np.argmin(sc.min(axis=1)))
             starts = [(int(tc[i]), float(_LAMS[int(np.argmin(sc[i]))]))]
     for t0, l0 in starts:
-        lam, Q = switch_fit_q(
-            ctx.r0,
-            ctx.ua,
-            yms,
-            np.ascontiguousarray(xms[:, t0]),
-            tabs,
-            fam.L0,
-            fam.dL,
-            l0,
-            t0,
-            float(n_r),
-            c,
-            cfg.n_iter,
-            ctx.Sn,
-            Fq,
-            _pre(ctx, t_s, t0),
-            fam.hstep,
-        )
+        lam, Q = fit(t0, l0, c, cfg.n_iter)
         fits.append((Q, j, lam, t0, n_r))
     if not fits:
         return (np.inf, j, 0.0, t_s, n_r)
