@@ -4,7 +4,8 @@ The same layout as the paper's figures where the signals exist — reference, ou
 controller output on top, the detection and isolation signals at the bottom — with the
 structured scheme's own statistics in between: its two residuals (plant output error and
 controller parity, in units of their nominal standard deviations), the three CUSUMs against
-their common threshold, and the estimated fault magnitude.
+their common threshold, and the estimated fault magnitude.  The detection signal (on or off)
+and the isolation code each have their own axis.
 """
 
 from __future__ import annotations
@@ -65,8 +66,8 @@ def fig_structured(
     t = record.t
     sl = slice(None) if window is None else (t >= window[0]) & (t <= window[1])
     tt = t[sl]
-    fig = Figure(figsize=(9.0, 10.0), layout="constrained")
-    axes = fig.subplots(7, 1, sharex=True)
+    fig = Figure(figsize=(9.0, 11.0), layout="constrained")
+    axes = fig.subplots(8, 1, sharex=True)
     ax = axes[0]
     ax.plot(tt, record.r[run, sl], lw=0.6, label="r(k)")
     ax.plot(tt, record.y[run, sl], lw=0.6, label="y(k)")
@@ -87,21 +88,18 @@ def fig_structured(
     axes[5].plot(tt, result.magnitude[run, sl], lw=0.8, color="tab:red")
     axes[5].set_ylabel("Δγ*")
     ax = axes[6]
+    ax.step(tt, result.fd[run, sl].astype(float), where="post", lw=0.8, color="k")
+    ax.set_yticks([0, 1], ["off", "on"])
+    ax.set_ylim(-0.2, 1.2)
+    ax.set_ylabel("detection\nfd")
+    ax = axes[7]
     fi = result.fi[run, sl]
-    ax.step(
-        tt,
-        result.fd[run, sl].astype(float) * 3.2,
-        where="post",
-        lw=0.8,
-        color="k",
-        label="fd (×3.2)",
-    )
     shown = np.where(fi == UNKNOWN, 3.0, fi)
     ax.step(tt, shown, where="post", lw=1.0, color="tab:red", label="fi (3 = unknown)")
     fault = record.fault[run, sl]
     ax.step(tt, fault, where="post", ls=":", lw=1.0, color="tab:blue", label="true fault sign")
     ax.set_yticks([-2, -1, 0, 1, 2, 3], ["Kp−", "R−", "0", "R+", "Kp+", "unk."])
-    ax.set_ylabel("fd, fi")
+    ax.set_ylabel("isolation\nfi")
     ax.set_xlabel("t [s]")
     ax.legend(loc="upper left", fontsize=7, ncol=3)
     if title:
