@@ -174,11 +174,17 @@ def plot_held_isolation(
     result: MonteCarloResult,
     variants: Sequence[str] = ("paper", "structured"),
     scenarios: Collection[str] | None = None,
-    horizon: float = 360.0,
+    horizon: float | None = None,
+    min_hold: float = 120.0,
 ) -> Figure:
     """Time-to-isolation curves: the fraction of runs whose isolation is correct and held to
     the end of the run, against the time after the fault (empirical CDF of
     ``held_isolation_s``; runs never held stay out), per scenario and variant.
+
+    "Held to the end" is censored by the end of the record: a run that turns correct a few
+    seconds before the end counts as held although it may change later.  The curves therefore
+    stop ``min_hold`` seconds before the end of the record, so that every run they count has
+    been correct for at least ``min_hold`` seconds.
 
     Parameters
     ----------
@@ -187,10 +193,30 @@ def plot_held_isolation(
         Variants drawn (those not in the plan are skipped).
     scenarios : collection of str, optional
         Names of the scenarios drawn; default those whose parameter has an influence vector.
-    horizon : float
-        Time after the fault [s] up to which the curves are drawn.
+    horizon : float, optional
+        Time after the fault [s] up to which the curves are drawn; default, and at most, the
+        record's time after the fault less ``min_hold``.
+    min_hold : float
+        Shortest held stretch [s] a counted run has (``0``: up to the end of the record).
+
+    Raises
+    ------
+    ValueError
+        If ``min_hold`` is negative or leaves no time after the fault, or ``horizon`` is not
+        positive or exceeds the time after the fault less ``min_hold``.
     """
     plan = result.plan
+    after = plan.K * plan.Ts - plan.fault_time
+    if not isinstance(min_hold, (int, float)) or not 0.0 <= min_hold < after:
+        raise ValueError(f"min_hold must lie in [0, {after:g}) s, got {min_hold!r}")
+    longest = after - float(min_hold)
+    if horizon is None:
+        horizon = longest
+    elif not isinstance(horizon, (int, float)) or not 0.0 < horizon <= longest + 1e-9:
+        raise ValueError(
+            f"horizon must lie in (0, {longest:g}] s (the record after the fault less "
+            f"min_hold), got {horizon!r}"
+        )
     names = plan.variant_names
     variants = [v for v in variants if v in names]
     scen = (
@@ -216,7 +242,10 @@ def plot_held_isolation(
             ax.set_xlabel("time after the fault [s]")
         if j == 0:
             ax.legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"Time to a correct isolation held to the end ({result.n_runs} runs per scenario)")
+    fig.suptitle(
+        f"Time to a correct isolation held to the end of the record, for at least {min_hold:g} s "
+        f"({result.n_runs} runs per scenario)"
+    )
     return fig
 
 
