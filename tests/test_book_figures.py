@@ -43,9 +43,7 @@ MPL_MAKERS = {("matplotlib.pyplot", n) for n in ("figure", "subplots", "subplot_
 #: Tags that keep a cell's output off the page.
 REMOVED = {"remove-cell", "remove_cell", "remove-output", "remove_output"}
 #: Chapters owned by another change in this phase, with what fails there today.
-KNOWN = {
-    "works-captions": "works: the five figures have no caption (issue 19, phase 2)",
-}
+KNOWN: dict[str, str] = {}
 
 
 def plotting_functions() -> dict[str, set[str]]:
@@ -204,7 +202,7 @@ def test_every_figure_drawn_is_shown(path):
     assert not bad, f"{path.name}: figures drawn but not shown: " + "; ".join(bad)
 
 
-@pytest.mark.parametrize("path", [_param(p, "works-captions") for p in CHAPTERS])
+@pytest.mark.parametrize("path", [_param(p) for p in CHAPTERS])
 def test_every_figure_shown_has_a_caption(path):
     bad = uncaptioned_figures(load(path))
     assert not bad, f"{path.name}: " + "; ".join(bad)

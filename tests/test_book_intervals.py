@@ -62,10 +62,7 @@ COVERED = re.compile(
 )
 SPLIT = re.compile(r";|\||->|→")
 #: Chapters owned by another change in this phase, with what fails there today.
-KNOWN = {
-    "works": "works: its ablation and noise tables print fractions without intervals "
-    "(issue 19, phase 2)",
-}
+KNOWN: dict[str, str] = {}
 
 
 def fractions(clause: str) -> list[tuple[str, bool]]:
