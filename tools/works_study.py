@@ -124,8 +124,9 @@ def head(res: Any, kf: int, n: int = HEAD) -> dict[str, list]:
     }
 
 
-def evaluate(schemes: list, models: dict, loop: LoopConfig, name: str, n_runs: int,
-             kf: int, arm: int) -> dict[str, dict]:
+def evaluate(
+    schemes: list, models: dict, loop: LoopConfig, name: str, n_runs: int, kf: int, arm: int
+) -> dict[str, dict]:
     """Evaluation (with its head) of every scheme on ``n_runs`` runs of scenario ``name``."""
     rec = simulate(parse_scenario(name).config(loop), [run_seed(SEED, i) for i in range(n_runs)])
     out = {}
@@ -169,15 +170,18 @@ def ablation() -> None:
     print(f"ablation: {time.perf_counter() - t0:.0f} s -> {ABLATION_FILE.name}")
 
 
-def noise_level(k_noise: int, scenarios: tuple[str, ...] = NOISE_SCENARIOS,
-                n_runs: int = NOISE_RUNS) -> dict[str, dict]:
+def noise_level(
+    k_noise: int, scenarios: tuple[str, ...] = NOISE_SCENARIOS, n_runs: int = NOISE_RUNS
+) -> dict[str, dict]:
     """The structured scheme at ``k_noise`` times the paper's sensor-noise variance."""
     lp = LoopConfig(noise_var=LoopConfig().noise_var * k_noise)
     structured = registry.get("structured")
     mdl = structured.fit(simulate(lp, [NOISE_TRAINING_SEED]), lp)
     kf, arm = steps(lp, mdl.config.arm)
-    return {nm: evaluate([structured], {"structured": mdl}, lp, nm, n_runs, kf, arm)["structured"]
-            for nm in scenarios}
+    return {
+        nm: evaluate([structured], {"structured": mdl}, lp, nm, n_runs, kf, arm)["structured"]
+        for nm in scenarios
+    }
 
 
 def noise() -> None:
