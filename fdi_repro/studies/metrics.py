@@ -698,11 +698,77 @@ RUN_METRICS = (
     "time_in_alarm",
     "alarm_at_end",
     "observed_after_fault_s",
+    "label_after_drift",
+    "cleared_after_end",
+    "second_detected",
 )
 
 #: The label of a run whose horizon (e.g. 120 s after its detection) falls past its end: not
 #: observed, neither correct nor wrong (issue 16).
 CENSORED = "censored"
+
+
+def _event_steps(x: ArrayLike | None, n: int, name: str, K: int) -> np.ndarray:
+    """A per-run sample index of an event, -1 for none, as (n,) int64 (None: no event)."""
+    if x is None:
+        return np.full(n, -1, dtype=np.int64)
+    arr = np.asarray(x)
+    if not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"{name} must hold integer sample indices (-1: none), got {x!r}")
+    try:
+        arr = np.broadcast_to(arr.astype(np.int64), (n,))
+    except ValueError:
+        raise ValueError(f"{name} must be a scalar or have shape ({n},), got {arr.shape}") from None
+    if np.any(arr < -1) or np.any(arr > K):
+        raise ValueError(
+            f"{name} must be -1 (none) or lie in [0, {K}], got {arr.min()}..{arr.max()}"
+        )
+    return arr
+
+
+def _after_events(
+    onset: np.ndarray,
+    fd: np.ndarray,
+    codes: np.ndarray | None,
+    det: np.ndarray,
+    names: Sequence[str],
+    drift_end: np.ndarray,
+    end: np.ndarray,
+    nxt: np.ndarray,
+    W: int,
+) -> dict[str, np.ndarray]:
+    """``label_after_drift``, ``cleared_after_end`` and ``second_detected`` of
+    :func:`run_metrics` (``codes``: the isolation over the whole run, 0 where not kept; None
+    for a detection-only scheme)."""
+    n, K = fd.shape
+    rows = np.arange(n)
+    # the label W samples after the drift's end
+    has = drift_end >= 0
+    h = np.where(has, drift_end + W, K)
+    inside = has & (h < K)
+    hk = np.where(inside, h, 0)
+    alarm = fd[rows, hk] & inside
+    if codes is None:
+        lab = np.full(n, "none", dtype=object)
+    else:
+        c = np.where(inside, codes[rows, hk], 0)
+        lab = code_labels(c, names, unknown_code=UNKNOWN).astype(object)
+        lab[(c == 0) & alarm] = "not yet"
+    lab[has & ~inside] = CENSORED
+    lab[(det < 0) | (inside & (det > h))] = "undetected"  # not detected by then
+    lab[~has] = ""
+    # alarm off and label none at a sample of [end, end + W], before the next fault starts
+    k = np.arange(K)[None, :]
+    hi = np.where(nxt >= 0, np.minimum(end + W + 1, nxt), end + W + 1)
+    win = (end >= 0)[:, None] & (k >= end[:, None]) & (k < hi[:, None])
+    quiet = ~fd if codes is None else ~fd & (codes == 0)
+    clr = (win & quiet).any(axis=1)
+    cens = ~clr & (hi > K)  # the window runs past the end of the run
+    cleared = np.where((end < 0) | cens, np.nan, clr.astype(float))
+    # an onset at or after the next fault's start
+    sd = first_onset_after(onset, np.where(nxt >= 0, nxt, K))
+    second = np.where(nxt >= 0, (sd >= 0).astype(float), np.nan)
+    return {"label_after_drift": lab, "cleared_after_end": cleared, "second_detected": second}
 
 
 def run_metrics(
@@ -720,6 +786,10 @@ def run_metrics(
     an_tail: ArrayLike | None = None,
     horizons: Sequence[float] = (1.0, 30.0, 120.0),
     magnitude_tail: ArrayLike | None = None,
+    drift_end_step: ArrayLike | None = None,
+    end_step: ArrayLike | None = None,
+    next_step: ArrayLike | None = None,
+    after_s: float = 120.0,
 ) -> dict[str, np.ndarray]:
     """Every per-run number of a diagnosed batch (the one definition of them all).
 
@@ -752,6 +822,18 @@ def run_metrics(
         For a scheme without per-template magnitudes and angles: its estimated ``Delta gamma``
         of the isolated parameter over the final ``T`` samples (NaN where none); the angles
         are then NaN.
+    drift_end_step : int or array_like of int, shape (N,), optional
+        First sample at or after the end of the run's (last) drift, -1 (or None: every run)
+        without a drift (:attr:`fdi_repro.studies.pipeline.Truth.drift_end_step`).
+    end_step : int or array_like of int, shape (N,), optional
+        First sample after the end of the run's (first-ending) intermittent fault, -1 (None)
+        without one.
+    next_step : int or array_like of int, shape (N,), optional
+        First sample of the fault that starts after ``end_step`` (the second fault), -1 (None)
+        without one.
+    after_s : float
+        Time after the drift's end at which its label is read, and within which the alarm
+        and label must clear after an intermittent fault's end [s] (120 s: issue 18).
 
     Returns
     -------
@@ -764,6 +846,16 @@ def run_metrics(
         samples (``start_step`` to the end) with the alarm on, ``alarm_at_end`` whether the
         alarm is on at the last sample, ``observed_after_fault_s`` the time from the fault to
         the end of the run (0 without a fault).
+
+        ``label_after_drift`` is the label ``after_s`` after the drift's end (``""`` without a
+        drift; ``"undetected"`` when nothing was detected after the fault by then,
+        :data:`CENSORED` past the end of the run).  ``cleared_after_end`` is 1.0 when at some
+        sample from the intermittent fault's end to ``after_s`` later, and before the next
+        fault starts, the alarm is off and the label is "none" (code 0; a run that never
+        detected the fault is cleared), 0.0 when not, NaN without an intermittent fault or when
+        that window runs past the end of the run uncleared (censored).  ``second_detected``
+        is 1.0 when an alarm starts at or after the next fault's start (an alarm still on from
+        before does not count), 0.0 when none does, NaN without a next fault.
 
     Notes
     -----
@@ -801,7 +893,14 @@ def run_metrics(
     }
     nan = np.full(n, np.nan)
     offs = [int(round(h / Ts)) for h in horizons] + [-1]
+    events = (
+        _event_steps(drift_end_step, n, "drift_end_step", K),
+        _event_steps(end_step, n, "end_step", K),
+        _event_steps(next_step, n, "next_step", K),
+        int(round(check_positive(after_s, "after_s") / Ts)),
+    )
     if fi is None:
+        out.update(_after_events(onset, fd, None, det, names, *events))
         lab = np.where(det >= 0, "none", "undetected").astype(object)
         for h, off in zip(horizons, offs):
             out[f"label_{h:g}s"] = np.where((det >= 0) & (det + off >= K), CENSORED, lab).astype(
@@ -830,6 +929,10 @@ def run_metrics(
     fi = np.asarray(fi, dtype=np.int64)
     if fi.ndim != 2 or fi.shape[0] != n or fi.shape[1] != K - fi_from:
         raise ValueError(f"fi must have shape ({n}, {K - fi_from}), got {fi.shape}")
+    full = np.zeros((n, K), dtype=np.int64)  # the isolation over the whole run, 0 before fi_from
+    full[:, fi_from:] = fi
+    out.update(_after_events(onset, fd, full, det, names, *events))
+    del full
     p = len(names)
     unk = fi == UNKNOWN
     det_k = np.where(det >= 0, det - fi_from, -1)

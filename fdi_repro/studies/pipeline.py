@@ -61,11 +61,24 @@ class Truth:
         First faulty sample of the schedule (``K``, the run's length, without a fault).
     scheduled : bool
         Whether the schedule has a fault at all (an ended intermittent fault included).
+    drift_end_step : int or None
+        First sample at or after the end (start + ramp) of the schedule's last drift, from
+        which a drift's label is judged (:meth:`fdi_repro.loop.scenarios.Scenario.drift_end`);
+        None without a drift.
+    end_step : int or None
+        First sample at which the schedule's earliest-ending intermittent fault no longer acts
+        (its end), from which its alarm and label must clear; None without one.
+    next_step : int or None
+        First sample of the first fault that starts at or after :attr:`end_step` (the second
+        fault of an intermittent scenario); None without one.
     """
 
     changed: tuple[tuple[str, float], ...]
     fault_step: int
     scheduled: bool
+    drift_end_step: int | None = None
+    end_step: int | None = None
+    next_step: int | None = None
 
     @property
     def is_fault(self) -> bool:
@@ -138,7 +151,22 @@ def run_truth(config: LoopConfig, K: int, scenario: Scenario | None = None) -> T
             net[f.parameter] = net.get(f.parameter, 1.0) * f.factor
     changed = tuple(sorted((p, m) for p, m in net.items() if m != 1.0))
     first = min(config.fault_step(f) for f in config.faults)
-    return Truth(changed, min(first, K), True)
+    drifts = [config.step(f.time + f.ramp) for f in config.faults if f.ramp > 0]
+    ends = [k for f in config.faults if (k := config.end_step(f)) is not None]
+    end = min(ends, default=None)
+    nxt = (
+        None
+        if end is None
+        else min((k for f in config.faults if (k := config.fault_step(f)) >= end), default=None)
+    )
+    return Truth(
+        changed,
+        min(first, K),
+        True,
+        drift_end_step=None if not drifts else min(max(drifts), K),
+        end_step=end,
+        next_step=nxt,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -178,6 +206,26 @@ class Truths:
     def delta(self) -> np.ndarray:
         """(N,) float."""
         return np.array([t.delta for t in self.runs], dtype=float)
+
+    def _steps(self, name: str) -> np.ndarray:
+        return np.array(
+            [-1 if (k := getattr(t, name)) is None else k for t in self.runs], dtype=np.int64
+        )
+
+    @property
+    def drift_end_step(self) -> np.ndarray:
+        """(N,) int64 of :attr:`Truth.drift_end_step`, -1 for None."""
+        return self._steps("drift_end_step")
+
+    @property
+    def end_step(self) -> np.ndarray:
+        """(N,) int64 of :attr:`Truth.end_step`, -1 for None."""
+        return self._steps("end_step")
+
+    @property
+    def next_step(self) -> np.ndarray:
+        """(N,) int64 of :attr:`Truth.next_step`, -1 for None."""
+        return self._steps("next_step")
 
     def labels(self, names: Sequence[str]) -> np.ndarray:
         """(N,) object array of :meth:`Truth.label`."""
@@ -304,6 +352,9 @@ def scheme_metrics(
         truths.codes(names),
         truths.delta,
         horizons=horizons,
+        drift_end_step=truths.drift_end_step,
+        end_step=truths.end_step,
+        next_step=truths.next_step,
         **kw,
     )
 

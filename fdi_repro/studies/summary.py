@@ -12,9 +12,13 @@ Every scenario of every variant also has ``truth`` (the correct label), ``labels
 each label 120 s after the detection: the confusion row), ``detected_120s`` (detected within
 120 s of the fault), ``censored`` (per measure, the runs whose horizon falls past the end of the
 run), ``time_in_alarm`` (the fraction of the monitored time with the alarm on, per run) and
-``alarm_off_at_end``.  A fraction ``x`` comes with ``x_ci`` (Wilson), ``x_k`` and ``x_n``; a
-label read at a horizon past the end of the run is *censored* (issue 16): such runs are left
-out of ``x_n`` (counted in ``censored``), neither correct nor missed.
+``alarm_off_at_end``.  A scenario with a drift has ``correct_after_drift`` (the label 120 s
+after the drift's end) and ``labels_after_drift`` (its counts); one with an intermittent fault
+``cleared_after_end`` (alarm off and label "none" within 120 s of its end, before the next
+fault) and, when a fault follows it, ``second_detected``.  A fraction ``x`` comes with
+``x_ci`` (Wilson), ``x_k`` and ``x_n``; a label read at a horizon past the end of the run is
+*censored* (issue 16): such runs are left out of ``x_n`` (counted in ``censored``), neither
+correct nor missed.
 """
 
 from __future__ import annotations
@@ -64,6 +68,31 @@ def _frac(d: dict[str, Any], key: str, flags: ArrayLike) -> None:
 def _uncensored(labels: np.ndarray, hit: np.ndarray) -> np.ndarray:
     """``hit`` as 1/0 per run, NaN where the label is censored (not observed)."""
     return np.where(labels == M.CENSORED, np.nan, hit.astype(float))
+
+
+def _after_events(
+    d: dict[str, Any],
+    s: Any,
+    T: Mapping[str, np.ndarray],
+    m: np.ndarray,
+    fault_time: float,
+    isolates: bool,
+) -> None:
+    """The measures of issue 18 after a drift's end and an intermittent fault's end
+    (:func:`fdi_repro.studies.metrics.run_metrics`), for the scenarios that have them."""
+    if s.drift_end(fault_time) is not None and isolates and "label_after_drift" in T:
+        lab = T["label_after_drift"][m]
+        truth = d["truth"]
+        _frac(d, "correct_after_drift", _uncensored(lab, lab == truth))
+        d["labels_after_drift"] = {x: int(np.sum(lab == x)) for x in dict.fromkeys(lab.tolist())}
+        d["censored"]["label_after_drift"] = int(np.sum(lab == M.CENSORED))
+    if s.intermittent_end(fault_time) is not None and "cleared_after_end" in T:
+        clr = np.asarray(T["cleared_after_end"][m], dtype=float)
+        _frac(d, "cleared_after_end", clr)
+        d["censored"]["cleared_after_end"] = int(np.isnan(clr).sum())
+        sd = np.asarray(T["second_detected"][m], dtype=float)
+        if np.isfinite(sd).any():
+            _frac(d, "second_detected", sd)
 
 
 def _pd_at(pfa: np.ndarray, pd: np.ndarray, target: float) -> float:
@@ -219,6 +248,7 @@ def summarize_table(result: MonteCarloResult) -> dict[str, Any]:
                 cens = ~within & (T["observed_after_fault_s"][m] < DETECTION_WINDOW_S)
                 _frac(d, "detected_120s", np.where(cens, np.nan, within.astype(float)))
                 d["censored"]["detected_120s"] = int(cens.sum())
+                _after_events(d, s, T, m, plan.fault_time, isolates)
                 if isolates:
                     for key in LABEL_KEYS:
                         _frac(d, f"correct_{key[6:]}", _uncensored(T[key][m], T[key][m] == truth))
