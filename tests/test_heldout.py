@@ -106,3 +106,54 @@ def test_bad_summaries_are_refused_by_name(suite):
         evaluate_targets({"variants": {"s": {"scenarios": {}}}}, suite, "s")
     with pytest.raises(ValueError, match="suite must be a Suite"):
         evaluate_targets({}, ["nominal"], "s")
+
+
+SUITE18 = """
+name = "after-events"
+fault_time = 840
+scenarios = ["R*1.5@600~300", "Kp*0.6", "R*1.5@300..310+Kp*0.6@510"]
+"""
+
+
+def test_drifts_and_intermittent_faults_read_the_measures_after_their_end(tmp_path):
+    """Issue 18: a drift is judged 120 s after it ends (``correct_after_drift``, its wrong
+    labels from ``labels_after_drift``), not at the end of the run; an intermittent fault by
+    ``cleared_after_end`` and ``second_detected``."""
+    p = tmp_path / "s.toml"
+    p.write_text(SUITE18)
+    suite = read_suite(p)
+    drift = _entry(k_ok=1000)
+    drift.update(
+        correct_end_k=1000,  # right at the end of the run ...
+        correct_end_n=1000,
+        correct_after_drift_k=900,  # ... but not 120 s after the drift's end
+        correct_after_drift_n=990,
+        labels_after_drift={"R+": 900, "Kp-": 30, "not yet": 60, "censored": 10},
+        final_isolation={"R+": 1000},
+    )
+    inter = _entry()
+    inter.update(
+        truth="Kp-",
+        correct_end_k=1000,
+        correct_end_n=1000,
+        cleared_after_end_k=930,
+        cleared_after_end_n=1000,
+        second_detected_k=995,
+        second_detected_n=1000,
+    )
+    step = _entry(k_ok=1000, labels={"Kp-": 1000})
+    step["truth"] = "Kp-"
+    entries = {"R*1.5@600~300": drift, "Kp*0.6@840": step, "R*1.5@300..310+Kp*0.6@510": inter}
+    res = {
+        r.target.text: r
+        for r in evaluate_targets({"variants": {"s": {"scenarios": entries}}}, suite, "s")
+    }
+    ok = res[TARGETS[2].text]
+    assert (ok.scenario, ok.k, ok.n, ok.met) == ("R*1.5@600~300", 900, 990, False)
+    wrong = res[TARGETS[3].text]
+    assert (wrong.scenario, wrong.k, wrong.n, wrong.met) == ("R*1.5@600~300", 30, 990, False)
+    cleared, second = res[TARGETS[5].text], res[TARGETS[6].text]
+    assert "cleared" in TARGETS[5].text and "second fault" in TARGETS[6].text
+    assert (cleared.k, cleared.n, cleared.met) == (930, 1000, False)
+    assert (second.k, second.n, second.met) == (995, 1000, True)
+    assert cleared.ci[0] < 0.93 < cleared.ci[1]

@@ -200,3 +200,133 @@ def test_false_alarm_bootstrap_in_blocks_draws_the_one_shot_resamples():
     want = np.quantile(rate, [0.025, 0.975])
     got = false_alarm_rate(c, t, rng=np.random.default_rng(3), n_boot=300)["per_hour_ci"]
     assert got == [float(v) for v in want]
+
+
+def _alarm(K, *spans):
+    """(fd, onset) of runs with the alarm on over the given [a, b) spans."""
+    fd = np.zeros((len(spans), K), bool)
+    for i, sp in enumerate(spans):
+        for a, b in sp:
+            fd[i, a:b] = True
+    onset = fd & ~np.concatenate([np.zeros((fd.shape[0], 1), bool), fd[:, :-1]], axis=1)
+    return fd, onset
+
+
+def test_the_label_after_a_drift_is_read_after_its_end_not_after_the_detection():
+    """Issue 18: a drift is judged ``after_s`` after the drift's end; without a drift the column
+    is empty, past the end of the run censored, not detected by then "undetected"."""
+    K, kf, W = 100, 20, 10
+    fd, onset = _alarm(K, [(25, K)], [(25, K)], [(25, K)], [], [(25, K)], [(75, K)], [(25, K)])
+    fi = np.zeros((7, K), np.int64)
+    fi[:, 40:] = -2  # "Kp-" from 40 on ...
+    fi[:, 65:] = 1  # ... then "R+" from 65: the label 20 s after the detection is Kp-
+    fi[4, :] = 0  # still deciding
+    fi[6, 65:] = 99  # unknown
+    drift_end = np.array([55, 95, -1, 55, 55, 55, 55])
+    m = M.run_metrics(
+        onset, fd, kf, 0, 1.0, ("R", "Kp"), 1, 0.5, fi=fi, horizons=(20.0,),
+        magnitude_tail=np.ones((7, 1)), drift_end_step=drift_end, after_s=W,
+    )  # fmt: skip
+    assert m["label_after_drift"].tolist() == [
+        "R+",  # at 65
+        M.CENSORED,  # 105 > K - 1
+        "",  # no drift
+        "undetected",  # never detected
+        "not yet",  # alarm on, no label
+        "undetected",  # detected at 75, after the horizon 65
+        "unknown",
+    ]
+    assert m["label_20s"][0] == "Kp-"  # 20 s after the detection: the step rule, unchanged
+    d = M.run_metrics(onset, fd, kf, 0, 1.0, ("R", "Kp"), 1, 0.5, drift_end_step=drift_end,
+                      after_s=W)  # fmt: skip
+    assert d["label_after_drift"].tolist()[:4] == ["none", M.CENSORED, "", "undetected"]
+    # without the drift ends given: no run has a drift
+    n = M.run_metrics(onset, fd, kf, 0, 1.0, ("R", "Kp"), 1, 0.5, fi=fi,
+                      magnitude_tail=np.ones((7, 1)))  # fmt: skip
+    assert set(n["label_after_drift"].tolist()) == {""}
+    assert np.isnan(n["cleared_after_end"]).all() and np.isnan(n["second_detected"]).all()
+
+
+def test_an_intermittent_fault_must_clear_within_the_window_and_the_second_be_detected():
+    """``cleared_after_end``: alarm off and code 0 at a sample of [end, end + W], before the
+    next fault; ``second_detected``: an alarm starting at or after the next fault."""
+    K, kf, end, nxt, W = 100, 20, 40, 70, 10
+    fd, onset = _alarm(
+        K,
+        [(22, 45), (72, K)],  # cleared 5 s after the end; the second fault detected
+        [(22, 45), (72, K)],  # alarm off, but a stale label: not cleared
+        [(22, 50), (72, K)],  # off at 50 = end + W: inside (the bound is inclusive)
+        [(22, 51), (72, K)],  # off at 51: too late
+        [(22, K)],  # never cleared, one alarm from before: the second fault not detected
+        [],  # the first fault never detected: nothing to clear; the second missed
+        [(22, 45), (72, K)],  # "unknown" is not cleared
+    )
+    fi = np.zeros((7, K), np.int64)
+    fi[:, 30:45] = 1
+    fi[1, 45:] = 1  # the stale label
+    fi[2, 30:50] = fi[3, 30:51] = 1
+    fi[4, 30:] = 1
+    fi[5] = 0  # no alarm, no label
+    fi[6, 45:60] = 99
+    m = M.run_metrics(
+        onset, fd, kf, 0, 1.0, ("R", "Kp"), -2, -0.4, fi=fi, magnitude_tail=np.ones((7, 1)),
+        end_step=end, next_step=nxt, after_s=W,
+    )  # fmt: skip
+    np.testing.assert_array_equal(m["cleared_after_end"], [1, 0, 1, 0, 0, 1, 0])
+    np.testing.assert_array_equal(m["second_detected"], [1, 1, 1, 1, 0, 0, 1])
+    # the window stops at the next fault's start
+    short = M.run_metrics(
+        onset, fd, kf, 0, 1.0, ("R", "Kp"), -2, -0.4, fi=fi, magnitude_tail=np.ones((7, 1)),
+        end_step=end, next_step=45, after_s=W,
+    )  # fmt: skip
+    assert short["cleared_after_end"][0] == 0 and short["cleared_after_end"][5] == 1
+    # an end near the end of the run: uncleared runs are censored, cleared ones count
+    late = M.run_metrics(
+        onset, fd, kf, 0, 1.0, ("R", "Kp"), -2, -0.4, fi=fi, magnitude_tail=np.ones((7, 1)),
+        end_step=np.array([95, 95, 95, 95, 95, 95, -1]), after_s=W,
+    )  # fmt: skip
+    c = late["cleared_after_end"]
+    assert np.isnan(c[[0, 4, 6]]).all() and c[5] == 1  # runs 0, 4: alarm on to the end
+    assert np.isnan(late["second_detected"]).all()  # no next fault
+    # a detection-only scheme: the alarm alone
+    d = M.run_metrics(onset, fd, kf, 0, 1.0, ("R", "Kp"), -2, -0.4, end_step=end,
+                      next_step=nxt, after_s=W)  # fmt: skip
+    np.testing.assert_array_equal(d["cleared_after_end"], [1, 1, 1, 0, 0, 1, 1])
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"drift_end_step": 1.5}, "drift_end_step must hold integer"),
+        ({"end_step": np.array([1, 2])}, "end_step must be a scalar or have shape"),
+        ({"next_step": -2}, "next_step must be -1"),
+        ({"next_step": 101}, r"next_step must be -1 \(none\) or lie in \[0, 100\]"),
+        ({"after_s": 0.0}, "after_s"),
+    ],
+)
+def test_bad_event_steps_name_the_argument(kw, match):
+    fd, onset = _alarm(100, [(22, 45)])
+    with pytest.raises(ValueError, match=match):
+        M.run_metrics(onset, fd, 20, 0, 1.0, ("R",), 1, 0.5, **kw)
+
+
+def test_truths_carry_the_drift_end_the_intermittent_end_and_the_next_fault():
+    from fdi_repro.loop.scenarios import parse_scenario
+    from fdi_repro.loop.simulation import LoopConfig
+    from fdi_repro.studies.pipeline import Truths, run_truth
+
+    base = LoopConfig()
+    K, Ts = base.n_samples, base.Ts
+    t = {
+        s: run_truth(parse_scenario(s).config(base), K)
+        for s in ("R*1.5", "R*1.5@600~300", "R*1.5@300..310+Kp*0.6@510", "nominal")
+    }
+    assert (t["R*1.5"].drift_end_step, t["R*1.5"].end_step, t["R*1.5"].next_step) == (None,) * 3
+    assert t["R*1.5@600~300"].drift_end_step == round(900 / Ts)
+    i = t["R*1.5@300..310+Kp*0.6@510"]
+    assert (i.drift_end_step, i.end_step, i.next_step) == (None, round(310 / Ts), round(510 / Ts))
+    assert i.label(("R", "Kp")) == "Kp-"
+    tr = Truths(tuple(t.values()))
+    np.testing.assert_array_equal(tr.drift_end_step, [-1, 2700, -1, -1])
+    np.testing.assert_array_equal(tr.end_step, [-1, -1, 930, -1])
+    np.testing.assert_array_equal(tr.next_step, [-1, -1, 1530, -1])

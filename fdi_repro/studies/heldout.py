@@ -9,11 +9,11 @@ signature and joint faults (two faults, or a fault with a load torque); intermit
 followed by a second fault.  Each target is then the worst scenario of its group, with its
 Wilson 95 % interval and run count, and whether it meets the bound.
 
-Two of the issue's measures are not per-run columns of the Monte Carlo (yet): the label "120 s
-after the drift ends" (drifts are judged at the end of the run instead, which is later) and
-"alarm off and label cleared within 120 s of an intermittent fault's end" (the second fault's
-label at the end of the run is reported instead).  :data:`TARGETS` says which measure each
-target reads.
+Each target reads one per-run measure of the Monte Carlo summary (:data:`TARGETS` says which):
+a step's label 120 s after its detection, a drift's 120 s after the drift ends
+(``correct_after_drift``), an intermittent fault's alarm off and label cleared within 120 s of
+its end (``cleared_after_end``) and the second fault detected (``second_detected``),
+:func:`fdi_repro.studies.metrics.run_metrics`.
 """
 
 from __future__ import annotations
@@ -140,18 +140,18 @@ TARGETS: tuple[Target, ...] = (
     Target(
         "... correct label >= 95 %",
         ("single",),
-        _by_profile("correct_120s", "correct_end"),
+        _by_profile("correct_120s", "correct_after_drift"),
         0.95,
         True,
-        "steps: 120 s after the detection; drifts: at the end of the run",
+        "steps: 120 s after the detection; drifts: 120 s after the drift ends",
     ),
     Target(
         "... wrong confident label <= 1 %",
         ("single",),
-        lambda sc, d: _labels(d, "final_isolation" if sc.faults[0].ramp else "labels", _wrong),
+        lambda sc, d: _labels(d, "labels_after_drift" if sc.faults[0].ramp else "labels", _wrong),
         0.01,
         False,
-        "a named label other than the truth (as the previous row)",
+        "a named label other than the truth (read as the previous row)",
     ),
     Target(
         "no signature, joint faults: confident wrong single label <= 2 %",
@@ -162,12 +162,20 @@ TARGETS: tuple[Target, ...] = (
         "a named R/Kp label at the end of the run",
     ),
     Target(
-        "intermittent, then a second fault: the second fault correct >= 95 %",
+        "intermittent: alarm off and label cleared within 120 s of the fault's end >= 95 %",
         ("intermittent",),
-        lambda sc, d: _fraction(d, "correct_end"),
+        lambda sc, d: _fraction(d, "cleared_after_end"),
         0.95,
         True,
-        "the second fault's label at the end of the run (cleared-within-120 s not measured)",
+        "alarm off and label none at a sample within 120 s of the end, before the next fault",
+    ),
+    Target(
+        "... a second fault after it detected >= 99 %",
+        ("intermittent",),
+        lambda sc, d: _fraction(d, "second_detected"),
+        0.99,
+        True,
+        "an alarm starting after the second fault's start",
     ),
     Target(
         "noise x3, no retraining: R, Kp +-50 % detected within 120 s >= 95 %",
