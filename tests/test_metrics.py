@@ -283,10 +283,11 @@ def test_an_intermittent_fault_must_clear_within_the_window_and_the_second_be_de
     # an end near the end of the run: uncleared runs are censored, cleared ones count
     late = M.run_metrics(
         onset, fd, kf, 0, 1.0, ("R", "Kp"), -2, -0.4, fi=fi, magnitude_tail=np.ones((7, 1)),
-        end_step=np.array([95, 95, 95, 95, 95, 95, -1]), after_s=W,
+        end_step=np.array([90, 95, 95, 95, 89, 95, -1]), after_s=W,
     )  # fmt: skip
     c = late["cleared_after_end"]
-    assert np.isnan(c[[0, 4, 6]]).all() and c[5] == 1  # runs 0, 4: alarm on to the end
+    assert np.isnan(c[[0, 6]]).all() and c[5] == 1  # run 0: alarm on to the end, at 90..100
+    assert c[4] == 0  # from 89, the window 89..99 ends with the run: observed, not cleared
     assert np.isnan(late["second_detected"]).all()  # no next fault
     # a detection-only scheme: the alarm alone
     d = M.run_metrics(onset, fd, kf, 0, 1.0, ("R", "Kp"), -2, -0.4, end_step=end,
@@ -321,6 +322,8 @@ def test_truths_carry_the_drift_end_the_intermittent_end_and_the_next_fault():
         s: run_truth(parse_scenario(s).config(base), K)
         for s in ("R*1.5", "R*1.5@600~300", "R*1.5@300..310+Kp*0.6@510", "nominal")
     }
+    two = run_truth(parse_scenario("R*1.5@300..310+Kp*0.6@510..600").config(base), K)
+    assert (two.end_step, two.next_step) == (round(310 / Ts), round(510 / Ts))  # the first end
     assert (t["R*1.5"].drift_end_step, t["R*1.5"].end_step, t["R*1.5"].next_step) == (None,) * 3
     assert t["R*1.5@600~300"].drift_end_step == round(900 / Ts)
     i = t["R*1.5@300..310+Kp*0.6@510"]
