@@ -538,3 +538,53 @@ def test_a_dying_worker_raises_instead_of_hanging(tmp_path):
     )
     assert proc.returncode != 0
     assert "a Monte Carlo worker process died" in proc.stderr
+
+
+def test_summary_of_the_measures_after_a_drift_and_an_intermittent_fault(result):
+    """Issue 18: ``correct_after_drift`` (+ its label counts) for a scenario with a drift,
+    ``cleared_after_end`` and ``second_detected`` for one with an intermittent fault, each with
+    ``_k``, ``_n`` (censored runs left out) and its Wilson interval; none for a step."""
+    from fdi_repro.loop.scenarios import FaultProfile, Scenario
+
+    T = result.table
+    sel = np.where((T["variant"] == "paper") & (T["scenario"] == "R*1.5"))[0]
+    # the Monte Carlo's per-run table has the columns: empty / NaN for a step
+    assert set(T["label_after_drift"][sel].tolist()) == {""}
+    assert np.isnan(T["cleared_after_end"][sel]).all() and np.isnan(T["second_detected"][sel]).all()
+    plain = summarize_table(result)["variants"]["paper"]["scenarios"]["R*1.5"]
+    assert not {"correct_after_drift", "cleared_after_end", "second_detected"} & set(plain)
+    T = {k: v.copy() for k, v in T.items()}
+    T["label_after_drift"][sel] = ["R+", "Kp-", M.CENSORED, "not yet"]
+    T["cleared_after_end"][sel] = [1.0, 0.0, np.nan, 1.0]
+    T["second_detected"][sel] = [1.0, 1.0, 1.0, 0.0]
+    nominal = result.plan.scenarios[0]
+    for sc, keys in (
+        (Scenario("R*1.5", (FaultProfile("R", 1.5, 600.0, 30.0),)), "drift"),
+        (
+            Scenario(
+                "R*1.5", (FaultProfile("R", 1.5, 300.0, 0.0, 310.0), FaultProfile("Kp", 0.6, 510.0))
+            ),
+            "intermittent",
+        ),
+    ):
+        plan = replace(result.plan, scenarios=(nominal, sc))
+        d = summarize_table(replace(result, plan=plan, table=T))["variants"]["paper"]["scenarios"]
+        d = d["R*1.5"]
+        if keys == "drift":
+            assert (d["correct_after_drift_k"], d["correct_after_drift_n"]) == (1, 3)
+            assert d["correct_after_drift_ci"] == list(M.wilson_interval(1, 3))
+            assert d["labels_after_drift"] == {"R+": 1, "Kp-": 1, M.CENSORED: 1, "not yet": 1}
+            assert d["censored"]["label_after_drift"] == 1
+            assert "cleared_after_end" not in d
+        else:
+            assert (d["cleared_after_end_k"], d["cleared_after_end_n"]) == (2, 3)
+            assert d["censored"]["cleared_after_end"] == 1
+            assert (d["second_detected_k"], d["second_detected_n"]) == (3, 4)
+            assert d["second_detected_ci"] == list(M.wilson_interval(3, 4))
+            assert "correct_after_drift" not in d
+    # an intermittent fault without a next one: no second fault to detect
+    alone = Scenario("R*1.5", (FaultProfile("R", 1.5, 300.0, 0.0, 310.0),))
+    T["second_detected"][sel] = np.nan
+    plan = replace(result.plan, scenarios=(nominal, alone))
+    d = summarize_table(replace(result, plan=plan, table=T))["variants"]["paper"]["scenarios"]
+    assert "cleared_after_end" in d["R*1.5"] and "second_detected" not in d["R*1.5"]
