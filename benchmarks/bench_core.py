@@ -15,6 +15,8 @@ Targets:
   first call in a fresh process: cache warm / cold                                    <= 1 s / 15 s
   peak memory of that Monte Carlo                                                     <= 1 GB
   VFF-RLS throughput vs filterpy's per-step KalmanFilter, 2 cores                     >= 500x
+  that Monte Carlo against its floor, measured in the same run                        <= 1.5x
+    floor = (on-line rows the Monte Carlo runs) x (one row's on-line kernel time) / cores
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from fdi_repro.ident.rls import ForgettingSchedule, rls
 from fdi_repro.loop.simulation import LoopConfig, simulate
 from fdi_repro.schemes.paper.diagnosis import diagnose
 from fdi_repro.studies.experiments import experiment_config, setup
+from fdi_repro.studies.montecarlo import DEFAULT_SCENARIOS
 
 ORDER = ARXOrder()
 ROOT = Path(__file__).resolve().parents[1]
@@ -147,6 +150,42 @@ def montecarlo(
     return wall, elapsed, rss / 1024.0
 
 
+def online_rows_per_run(runs: int = 10) -> float:
+    """On-line kernel rows the default Monte Carlo runs per run of a scenario (every scheme
+    family, every stacked limit group): counted through the one entry of the kernel,
+    :func:`fdi_repro._engine.online.run_online`, on a small in-process Monte Carlo."""
+    from fdi_repro._engine import online
+    from fdi_repro.studies import montecarlo as mc
+
+    rows = [0]
+    real = online.run_online
+
+    def counting(y, r, orders, arm_runs, keep_from, law, detector, out):
+        rows[0] += out.fd.shape[0]
+        return real(y, r, orders, arm_runs, keep_from, law, detector, out)
+
+    plan = mc.build_plan()
+    online.run_online = counting
+    try:
+        mc.run_montecarlo(runs, plan=plan, workers=1)
+    finally:
+        online.run_online = real
+    return rows[0] / (runs * len(plan.scenarios))
+
+
+def one_row_seconds(s, n_runs: int = 500) -> float:
+    """Seconds of the on-line kernel per row (one run, one limit group), on one thread."""
+    from fdi_repro.schemes.paper.online import online_arx
+
+    rec = simulate(experiment_config("F1a", s.loop), list(range(n_runs)))
+    numba.set_num_threads(1)
+    try:
+        t = best_of(lambda: online_arx(rec, s.nominal.pca, s.diagnosis, [s.nominal.limit]), 3)
+    finally:
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    return t / n_runs
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true")
@@ -191,6 +230,10 @@ def main() -> None:
         mc_runs = 100 if args.quick else 1000
         mc_wall, mc_elapsed, mc_rss = montecarlo(mc_runs, cache)
         mc9_wall, mc9_elapsed, _ = montecarlo(mc_runs, cache, ISSUE_VARIANTS)
+        rows_per_run = online_rows_per_run()
+        t_row = one_row_seconds(s)
+        n_scen = len(DEFAULT_SCENARIOS)
+        floor = rows_per_run * n_scen * mc_runs * t_row / (os.cpu_count() or 1)
 
     row("one pipeline run, after the first call", 1e3 * p1, "ms", 1.0)
     row(f"1000 pipeline runs, {numba.config.NUMBA_NUM_THREADS} threads", p1000, "s", 0.3)
@@ -210,6 +253,12 @@ def main() -> None:
     )
     row(f"peak memory of that Monte Carlo ({mc_runs} runs/scenario)", mc_rss, "MB", 1024.0)
     row("VFF-RLS batched / filterpy per-step (x)", rate / fp, "x", 500.0, better="higher")
+    row(
+        f"that Monte Carlo's runs / its floor ({rows_per_run:.1f} on-line rows a run)",
+        mc_elapsed / floor,
+        "x",
+        1.5,
+    )
 
     print(
         f"machine: {os.cpu_count()} cores, numba threads {numba.config.NUMBA_NUM_THREADS}, "
@@ -231,6 +280,11 @@ def main() -> None:
     print(
         f"Monte Carlo: command {mc_wall:.1f} s, of which the runs {mc_elapsed:.1f} s "
         f"(the rest: off-line set-up and writing); row scaled to 1000 runs when --quick"
+    )
+    print(
+        f"Monte Carlo floor: {rows_per_run:.1f} on-line rows per run x {n_scen} scenarios x "
+        f"{mc_runs} runs x {1e3 * t_row:.3f} ms a row / {os.cpu_count()} cores = {floor:.1f} s "
+        f"against its runs' {mc_elapsed:.1f} s"
     )
     print(f"{'measure':62s} {'value':>9s} {'unit':>4s} {'target':>7s} {'ratio':>6s}  met")
     for r in rows:
@@ -255,6 +309,9 @@ def main() -> None:
                     "cold_first_call_s": cold,
                     "warm_first_call_s": warm,
                     "load_average": os.getloadavg()[0],
+                    "montecarlo_online_rows_per_run": rows_per_run,
+                    "online_row_s": t_row,
+                    "montecarlo_floor_s": floor,
                 },
                 fh,
                 indent=2,
