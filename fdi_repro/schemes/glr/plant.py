@@ -158,6 +158,30 @@ def family_arrays(ctx, j, Fs, s2, use_q):
     return fam.tabs[:1], xms[:1], yms[:1], np.ascontiguousarray(Fq[:4, :4])
 
 
+def _switch_fit(ctx, fam, arrays, t_s, t0, lam0, n_r, end, iterations):
+    """``(lam, Q)`` of the switched fit of family ``fam`` (its :func:`family_arrays`) switched at
+    ``t0`` with a ramp of ``n_r`` samples, started from ``lam0``, over ``[t_s, end]``."""
+    tabs, xms, yms, Fq = arrays
+    return switch_fit_q(
+        ctx.r0,
+        ctx.ua,
+        yms,
+        np.ascontiguousarray(xms[:, t0]),
+        tabs,
+        fam.L0,
+        fam.dL,
+        lam0,
+        t0,
+        float(n_r),
+        end,
+        iterations,
+        ctx.Sn,
+        Fq,
+        _pre(ctx, t_s, t0),
+        fam.hstep,
+    )
+
+
 def _fam_switch(ctx, j, t_s, t_cands, c, Fs, st, n_r=1, warm=True, use_q=False):
     """Best ``(Q, j, lam, t0, n_r)`` of family ``j`` on ``[t_s, c]``."""
     model = ctx.model
@@ -165,27 +189,6 @@ def _fam_switch(ctx, j, t_s, t_cands, c, Fs, st, n_r=1, warm=True, use_q=False):
     cfg = model.config
     key = ("sw", j)
     tabs, xms, yms, Fq = family_arrays(ctx, j, Fs, st["s2"], use_q)
-
-    def fit(t0: int, l0: float, end: int, iterations: int) -> tuple[float, float]:
-        """The switched fit of family ``j`` from ``t0`` (start ``l0``) over ``[t_s, end]``."""
-        return switch_fit_q(
-            ctx.r0,
-            ctx.ua,
-            yms,
-            np.ascontiguousarray(xms[:, t0]),
-            tabs,
-            fam.L0,
-            fam.dL,
-            l0,
-            t0,
-            float(n_r),
-            end,
-            iterations,
-            ctx.Sn,
-            Fq,
-            _pre(ctx, t_s, t0),
-            fam.hstep,
-        )
 
     fits = []
     starts = []
@@ -221,7 +224,7 @@ def _fam_switch(ctx, j, t_s, t_cands, c, Fs, st, n_r=1, warm=True, use_q=False):
             if t0 >= kend - 1:
                 continue
             l0 = float(_LAMS[int(np.argmin(sc[i]))])
-            lam, Q = fit(t0, l0, kend, 4)
+            lam, Q = _switch_fit(ctx, fam, (tabs, xms, yms, Fq), t_s, t0, l0, n_r, kend, 4)
             short.append((Q, t0, lam))
         short.sort()
         starts = [(t0, lam) for _, t0, lam in short[:2]]
@@ -229,7 +232,7 @@ def _fam_switch(ctx, j, t_s, t_cands, c, Fs, st, n_r=1, warm=True, use_q=False):
             i = int(np.argmin(sc.min(axis=1)))
             starts = [(int(tc[i]), float(_LAMS[int(np.argmin(sc[i]))]))]
     for t0, l0 in starts:
-        lam, Q = fit(t0, l0, c, cfg.n_iter)
+        lam, Q = _switch_fit(ctx, fam, (tabs, xms, yms, Fq), t_s, t0, l0, n_r, c, cfg.n_iter)
         fits.append((Q, j, lam, t0, n_r))
     if not fits:
         return (np.inf, j, 0.0, t_s, n_r)
@@ -248,24 +251,7 @@ def _ramp_decision(ctx, t_hat, k_on, c, s2, Fs, st):
         j, lam0, t0, n_r, t_s, thw = st["ramp"]
         fam = model.families[j]
         tabs, xms, yms, Fq = family_arrays(ctx, j, Fs, s2, False)
-        lam, Q_p = switch_fit_q(
-            ctx.r0,
-            ctx.ua,
-            yms,
-            np.ascontiguousarray(xms[:, t0]),
-            tabs,
-            fam.L0,
-            fam.dL,
-            lam0,
-            t0,
-            float(n_r),
-            c,
-            cfg.n_iter,
-            ctx.Sn,
-            Fq,
-            _pre(ctx, t_s, t0),
-            fam.hstep,
-        )
+        lam, Q_p = _switch_fit(ctx, fam, (tabs, xms, yms, Fq), t_s, t0, lam0, n_r, c, cfg.n_iter)
         th_init = thw
     else:
         # the step fit's switch sample estimates the ramp's centre; search the length with the
@@ -284,23 +270,8 @@ def _ramp_decision(ctx, t_hat, k_on, c, s2, Fs, st):
                 if t0 < t_lo or t0 + n_r >= c - 8:
                     continue
                 t_s = min(t0, max(t_hat - 2, t_lo))
-                lam, Q = switch_fit_q(
-                    ctx.r0,
-                    ctx.ua,
-                    yms,
-                    np.ascontiguousarray(xms[:, t0]),
-                    tabs,
-                    fam.L0,
-                    fam.dL,
-                    lam_s,
-                    t0,
-                    float(n_r),
-                    c,
-                    cfg.n_iter,
-                    ctx.Sn,
-                    Fq,
-                    _pre(ctx, t_s, t0),
-                    fam.hstep,
+                lam, Q = _switch_fit(
+                    ctx, fam, (tabs, xms, yms, Fq), t_s, t0, lam_s, n_r, c, cfg.n_iter
                 )
                 score = Q / s2 - (c - t_s + 1)
                 if best is None or score < best[0]:
@@ -317,24 +288,7 @@ def _ramp_decision(ctx, t_hat, k_on, c, s2, Fs, st):
                 if nrc < 1 or t0c < t_lo or t0c + nrc >= c - 8:
                     continue
                 t_sc = min(t_s, t0c)
-                lam_c, Qc = switch_fit_q(
-                    ctx.r0,
-                    ctx.ua,
-                    yms,
-                    np.ascontiguousarray(xms[:, t0c]),
-                    tabs,
-                    fam.L0,
-                    fam.dL,
-                    lam,
-                    t0c,
-                    float(nrc),
-                    c,
-                    4,
-                    ctx.Sn,
-                    Fq,
-                    _pre(ctx, t_sc, t0c),
-                    fam.hstep,
-                )
+                lam_c, Qc = _switch_fit(ctx, fam, (tabs, xms, yms, Fq), t_sc, t0c, lam, nrc, c, 4)
                 Qc_same = Qc + (_pre(ctx, t_s, t_sc) if t_sc > t_s else 0.0)
                 Qb_same = Q_p + (_pre(ctx, t_sc, t_s) if t_sc < t_s else 0.0)
                 if Qc_same < Qb_same - 1e-9 * Qb_same:
